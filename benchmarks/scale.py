@@ -2,12 +2,21 @@
 
 Parts (``--parts uff,polymax,dask``; the ones not built yet are skipped and say so):
 
+* ``polymax``: PolyMAX (orders to 40) on 3 references × {200, 460, 2000} outputs × 1600 lines
+  (600, 1380, 6000 FRFs), each in a fresh process: time and peak allocation (tracemalloc).
+* ``dask``: the gap diagnosis's blind suite (``--blind-n`` campaigns, seed ``--blind-seed``)
+  serially and on a local Dask cluster of 2 worker processes, through the same pure per-case
+  function (``correlation.diagnose.blind.run_blind_task``); the speedup, and whether every
+  case's diagnosis and score are identical (timings left out of the comparison).
 * ``uff``: writes a UFF 58 file of about 1 GB (ASCII, 16384-sample time records) once into
   ``--work`` (default: a temporary folder kept between runs under /tmp), then times
   ``modalcorr info`` on it and the load of 10 selected records, each in a fresh process with
   its peak memory (``resource.getrusage``).
 
-    .venv-bench/bin/python benchmarks/scale.py --parts uff
+    .venv-bench/bin/python benchmarks/scale.py [--parts uff,polymax,dask] [--blind-n 6]
+
+The last line is one JSON object: ``info_1gb_s``, ``info_1gb_peak_mb``, ``load10_s``,
+``polymax_6000_s``, ``polymax_6000_peak_mb``, ``polymax_growth_ratio``, ``dask_speedup``, …
 """
 
 from __future__ import annotations
@@ -114,10 +123,54 @@ def part_polymax() -> dict:
             "polymax_6000_peak_mb": round(rows[2000]["peak_mb"]), "polymax_growth_ratio": round(growth, 3)}
 
 
+def _untimed(x: object) -> object:
+    """A result with every timing (keys ending in ``_s``, ``seconds``, ``timings``) left out."""
+    import dataclasses
+
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        x = dataclasses.asdict(x)
+    if isinstance(x, dict):
+        return {k: _untimed(v) for k, v in x.items() if not (str(k).endswith("_s") or k in ("seconds", "timings"))}
+    if isinstance(x, (list, tuple)):
+        return [_untimed(v) for v in x]
+    if isinstance(x, float) and x != x:
+        return "nan"
+    return x
+
+
+def part_dask(work: Path, n: int, seed: int) -> dict:
+    """The blind suite serially and on a 2-worker local Dask cluster: time, speedup, identity."""
+    import os
+    import warnings
+
+    warnings.simplefilter("ignore")
+    os.environ["PYTHONPATH"] = os.pathsep.join([str(HERE.parent)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
+    from correlation.diagnose.blind import BlindTask, run_suite
+
+    timings, results = {}, {}
+    folder = work / "blind"  # the same for both runs: a case's folder is part of its result
+    folder.mkdir(parents=True, exist_ok=True)
+    for scheduler in (None, "local"):
+        tasks = [BlindTask(seed, k, str(folder), False) for k in range(n)]
+        t = time.perf_counter()
+        results[scheduler] = run_suite(tasks, scheduler=scheduler, workers=2)
+        timings[scheduler] = time.perf_counter() - t
+        print(f"blind suite, {n} campaigns, {'serial' if scheduler is None else 'local Dask cluster, 2 workers'}: {timings[scheduler]:.1f} s")
+    a = json.dumps(_untimed(results[None]), sort_keys=True, default=str)
+    b = json.dumps(_untimed(results["local"]), sort_keys=True, default=str)
+    same = a == b
+    speedup = timings[None] / timings["local"]
+    print(f"speedup {speedup:.2f}× (load average {os.getloadavg()[0]:.2f}); diagnoses and scores identical: {same}")
+    return {"blind_n": n, "blind_serial_s": round(timings[None], 1), "blind_dask2_s": round(timings["local"], 1),
+            "dask_speedup": round(speedup, 2), "dask_identical": same}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--parts", default="uff,polymax,dask")
     parser.add_argument("--work", type=Path, default=Path("/tmp/modalcorr-scale"))
+    parser.add_argument("--blind-n", type=int, default=6, help="campaigns of the dask part (default 6)")
+    parser.add_argument("--blind-seed", type=int, default=7, help="suite seed of the dask part (default 7)")
     args = parser.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
     figures: dict = {}
@@ -127,7 +180,7 @@ def main() -> None:
     if "polymax" in parts:
         figures.update(part_polymax())
     if "dask" in parts:
-        print("part dask: not built yet")
+        figures.update(part_dask(args.work, args.blind_n, args.blind_seed))
     print(json.dumps(figures))
 
 
