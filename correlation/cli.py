@@ -30,6 +30,7 @@ COMMANDS: tuple[str, ...] = (
     "spires",
     "absorber",
     "identify",
+    "diagnose",
 )
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT = 0, 1, 2

@@ -22,6 +22,8 @@ __all__ = [
     "plot_head_inertance",
     "plot_wheel_difference",
     "plot_absorber_stroke",
+    "plot_gap_per_mode",
+    "plot_gap_per_region",
 ]
 
 
@@ -250,4 +252,74 @@ def plot_absorber_stroke(comparison: Any, *, ax: "Axes | None" = None) -> "Axes"
     ax.set_xlabel("Time [s]")
     ax.set_ylabel("Absorber elongation [mm]")
     ax.grid(True, alpha=0.3)
+    return ax
+
+
+def plot_gap_per_mode(diagnosis: Any, *, ax: "Axes | None" = None, measure: str = "df_pct") -> "Axes":
+    """The gap per test mode before (nominal model) and after (with the selected effects) of a
+    :class:`~correlation.diagnose.Diagnosis`: ``|Δf|`` in % (``measure="df_pct"``), ``1 − MACX``
+    (``"one_minus_macx"``) or ``|Δζ|`` in % (``"dzeta_pct"``); held-out modes hatched."""
+    ax = _new_axes(ax, (8.0, 3.6))
+    labels = {"df_pct": "|Δf| [%]", "one_minus_macx": "1 − MACX [–]", "dzeta_pct": "|Δζ| [%]"}
+    if measure not in labels:
+        raise ValueError(f"measure must be one of {sorted(labels)}; got {measure!r}")
+    before = [r for r in diagnosis.before]
+    after = {r["test_mode"]: r for r in diagnosis.after}
+    held = set((diagnosis.gap.get("held_out") or {}).get("modes", []))
+    x = np.arange(len(before))
+    b = np.array([abs(r.get(measure, np.nan)) if r["paired"] else np.nan for r in before])
+    a = np.array([abs(after[r["test_mode"]].get(measure, np.nan)) if after[r["test_mode"]]["paired"] else np.nan for r in before])
+    ax.bar(x - 0.2, b, width=0.4, color="tab:red", label="nominal model")
+    bars = ax.bar(x + 0.2, a, width=0.4, color="tab:blue", label="with the selected effects")
+    for k, r in enumerate(before):
+        if r["test_mode"] in held:
+            bars[k].set_hatch("//")
+    ax.set_xticks(x)
+    ax.set_xticklabels([f"{r['frequency_hz']:.1f}" for r in before], rotation=60, fontsize=7)
+    ax.set_xlabel("test mode frequency [Hz] (hatched: held out of the re-fit)")
+    ax.set_ylabel(labels[measure])
+    if np.nanmax(np.concatenate([b, a])) / max(np.nanmin(np.concatenate([b, a])[np.concatenate([b, a]) > 0]), 1e-12) > 100:
+        ax.set_yscale("log")
+    ax.set_title(f"gap per mode — verdict: {diagnosis.verdict}")
+    ax.legend(fontsize=8)
+    return ax
+
+
+def plot_gap_per_region(diagnosis: Any, model: Any, *, geometry: Any = None, ax: "Axes | None" = None, view: str = "front") -> "Axes":
+    """The gap per region on the structure: every FE node coloured by the "where" score of the
+    regions it belongs to (first-order misfit reduction, log scale), the test wireframe on top;
+    ``view="front"`` (x lateral, y up) or ``"side"`` (z forward, y up). Coordinates in m."""
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+
+    ax = _new_axes(ax, (6.0, 6.0))
+    h = {"front": 0, "side": 2}[view]
+    s = model.structure
+    score = {r["region"]: max(float(r["score"]), 1e-3) for r in diagnosis.where.regions}
+    node_score: dict[int, float] = {}
+    for region, value in score.items():
+        for n in s.region_nodes(region):
+            node_score[int(n)] = max(node_score.get(int(n), 0.0), value)
+    coords = {int(n): s.coords[i] for i, n in enumerate(s.node_ids)}
+    ids = [n for n in coords if n in node_score]
+    rest = [n for n in coords if n not in node_score]
+    ax.scatter([coords[n][h] for n in rest], [coords[n][1] for n in rest], s=2, color="0.8")
+    vals = np.array([node_score[n] for n in ids])
+    pts = ax.scatter([coords[n][h] for n in ids], [coords[n][1] for n in ids], c=vals, s=8, cmap="inferno_r",
+                     norm=LogNorm(vmin=max(vals.min(), 1e-2), vmax=max(vals.max(), 1e-1)))
+    ax.figure.colorbar(pts, ax=ax).set_label("region score: first-order misfit reduction [–]")
+    if geometry is not None:
+        g = {int(n): c for n, c in zip(geometry.nodes, geometry.coordinates)}
+        for line in geometry.lines:
+            xy = np.array([g[n] for n in line if n in g])
+            if xy.size:
+                ax.plot(xy[:, h], xy[:, 1], "-", color="tab:blue", lw=1.0)
+        gc = np.array(list(g.values()))
+        ax.plot(gc[:, h], gc[:, 1], "o", color="tab:blue", ms=3, label="test points")
+        ax.legend(fontsize=8, loc="lower right")
+    top = diagnosis.where.regions[0]["region"] if diagnosis.where.regions else "—"
+    ax.set_xlabel("x (lateral) [m]" if view == "front" else "z (forward) [m]")
+    ax.set_ylabel("y (up) [m]")
+    ax.set_aspect("equal")
+    ax.set_title(f"gap per region — first: {top}")
     return ax

@@ -192,7 +192,7 @@ def simulate_campaign(campaign: Campaign, folder: str | Path, *, fmt: str = "uff
         "pretrigger_s": acq.pretrigger,
         "hits_per_dof": campaign.excitation.hits,
         "response_channels": [str(d) for d in outputs],
-        "sensors": [{"name": s.name, "point": s.point, "node": s.node, "directions": list(s.directions)} for s in campaign.sensors],
+        "sensors": [{"name": s.name, "point": s.point, "node": s.node, "directions": list(s.directions), "mass_kg": s.mass} for s in campaign.sensors],
         "hammer_dofs": [str(d) for d in hammer_dofs],
         "processing": {"estimator": "H1", "force_window_s": campaign.force_window, "exp_window_s": campaign.exp_window},
         "model": Path(campaign.model_file).name,

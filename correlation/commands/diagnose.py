@@ -1,0 +1,119 @@
+"""``modalcorr diagnose TESTDIR [--model FILE] [--json] [--out DIR]``: the sim-to-real gap diagnosis.
+
+Reads only the test folder (time records, geometry, ``setup.json``) and the nominal model,
+estimates the FRFs (H1), identifies the modes (PolyMAX, LSFD, MLMM), correlates and diagnoses
+(docs/diagnosis.md): where the gap lies, which candidate effect explains it (or that none does,
+or that there is no gap beyond noise), and how far it shrinks. Prints a summary (or, with
+``--json``, the machine-readable result) and writes ``summary.txt``, ``diagnosis.json``,
+``tables/*.csv`` and ``figures/gap_per_mode.png``, ``figures/gap_per_region.png`` into ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+from typing import Any
+
+log = logging.getLogger("modalcorr")
+
+__all__ = ["register", "run", "write_outputs"]
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "diagnose",
+        help="diagnose the sim-to-real gap: where, which unmodelled effect, how far it shrinks",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("testdir", metavar="TESTDIR", help="a test folder (what `modalcorr simulate-test` writes: time/, geometry.uff, setup.json)")
+    p.add_argument("--model", metavar="FILE", default=None, help="nominal FE model (.toml/.json); default the shipped Rollo model")
+    p.add_argument("--json", action="store_true", help="print the machine-readable result instead of the summary")
+    p.add_argument("--out", metavar="DIR", type=Path, default=None, help="output folder (default modalcorr-out/diagnose/<TESTDIR name>)")
+    p.add_argument("--band", nargs=2, type=float, default=None, metavar=("LO", "HI"), help="band of the diagnosis, Hz (default 3 spectral lines to 40 Hz)")
+    p.add_argument("--sensor-mass", type=float, default=None, metavar="KG", help="accelerometer mass where setup.json gives none (default 0.0105)")
+    p.add_argument("--no-figures", action="store_true", help="do not draw the figures")
+    p.set_defaults(handler=run)
+
+
+def write_outputs(diagnosis: Any, out: Path, *, model: Any = None, geometry: Any = None, figures: bool = True) -> list[Path]:
+    """Write the summary, the JSON result, the tables and the figures into ``out`` (each file
+    written to a temporary name and renamed)."""
+    from ema.io._atomic import atomic_path
+
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    with atomic_path(out / "summary.txt") as tmp:
+        Path(tmp).write_text(diagnosis.summary() + "\n", encoding="utf-8")
+    written.append(out / "summary.txt")
+    with atomic_path(out / "diagnosis.json") as tmp:
+        Path(tmp).write_text(json.dumps(diagnosis.to_dict(), indent=1, default=float) + "\n", encoding="utf-8")
+    written.append(out / "diagnosis.json")
+    (out / "tables").mkdir(exist_ok=True)
+    for name, frame in diagnosis.tables().items():
+        path = out / "tables" / f"{name}.csv"
+        with atomic_path(path) as tmp:
+            frame.to_csv(tmp, index=False)
+        written.append(path)
+    if figures and model is not None:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from correlation.plot import plot_gap_per_mode, plot_gap_per_region
+
+        (out / "figures").mkdir(exist_ok=True)
+        fig, axes = plt.subplots(2, 1, figsize=(9, 6.5), constrained_layout=True)
+        plot_gap_per_mode(diagnosis, ax=axes[0], measure="df_pct")
+        plot_gap_per_mode(diagnosis, ax=axes[1], measure="one_minus_macx")
+        path = out / "figures" / "gap_per_mode.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+        fig, axes = plt.subplots(1, 2, figsize=(11, 5.5), constrained_layout=True)
+        plot_gap_per_region(diagnosis, model, geometry=geometry, ax=axes[0], view="front")
+        plot_gap_per_region(diagnosis, model, geometry=geometry, ax=axes[1], view="side")
+        path = out / "figures" / "gap_per_region.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def run(args: argparse.Namespace) -> int:
+    from correlation.diagnose import diagnose_folder
+    from correlation.diagnose.testdata import read_test_folder  # noqa: F401  (errors name the folder)
+    from correlation.fe.model import load_model
+    from ema.errors import InputError
+
+    folder = Path(args.testdir)
+    if not folder.is_dir():
+        raise InputError("no such test folder", file=str(folder))
+    setup_path = folder / "setup.json"
+    config = "free"
+    if setup_path.is_file():
+        try:
+            config = str(json.loads(setup_path.read_text(encoding="utf-8")).get("config", "free"))
+        except json.JSONDecodeError as err:
+            raise InputError(f"setup.json is not valid JSON: {err}", file=str(setup_path)) from err
+    model = load_model(args.model, config=config)
+    progress = (lambda msg: None) if args.json else (lambda msg: log.info("diagnose: %s", msg))
+    diagnosis = diagnose_folder(folder, model=model, band_hz=tuple(args.band) if args.band else None, sensor_mass=args.sensor_mass, progress=progress)
+    out = args.out or Path("modalcorr-out") / "diagnose" / folder.resolve().name
+    geometry = None
+    if (folder / "geometry.uff").is_file():
+        from ema.io.uff import read_geometry
+
+        geometry = read_geometry(folder / "geometry.uff")
+    write_outputs(diagnosis, out, model=model, geometry=geometry, figures=not args.no_figures)
+    if args.json:
+        json.dump(diagnosis.to_dict(), sys.stdout, indent=1, default=float)
+        sys.stdout.write("\n")
+    else:
+        sys.stdout.write(diagnosis.summary() + "\n")
+        sys.stdout.write(f"results in {out}\n")
+    return 0

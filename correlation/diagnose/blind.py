@@ -1,0 +1,552 @@
+"""The blind suite: campaigns with withheld effects, and the scorer that opens the sealed truth.
+
+**Generator** (:func:`generate_cases`). Each case is a pure function of ``(suite seed, index)``:
+a :class:`BlindCase` drawn with its own random generator. Kinds, in proportions:
+
+- ``null`` (20 %): no effect — only the random distributed damping and noise;
+- ``single`` (40 %): one effect of the library, random type, target and size;
+- ``double`` (20 %): two effects (half of the time one structural and one damping effect, as in
+  the paper's lab test), on different targets;
+- ``out_of_library`` (20 %): an effect the library does not name (:data:`OUT_OF_LIBRARY`):
+
+  * ``partial_stiffness`` — the stiffness of the left or right *half* of the top beam (the
+    library offers the top beam only whole),
+  * ``sensor_gain`` — one accelerometer's calibration off by 10–30 %,
+  * ``distributed_mass`` — a cable along one leg's two coils, its mass spread over their nodes,
+  * ``foreign_damper`` — a damper to ground at one foot (the library's dampers sit across the
+    modules and at the suspension point).
+
+**Sizes, from noticeable to large.** A library effect's size is drawn as the *gap it opens* and
+converted to a parameter value by bisection on the reduced model: structural effects move the
+most-affected mode of the band by 0.5–5 % (log-uniform), damping effects raise the most-affected
+mode's damping ratio by 30–200 % (log-uniform); spires change by ±½ or ±1 spire per end. The
+out-of-library effects have ranges of the same reach (:data:`OUT_OF_LIBRARY`).
+
+**Campaigns** (:func:`blind_campaign`), lighter than the default lab campaign where the physics
+allows: 512 Hz sampling instead of 4096 (the band ends at 40 Hz; the anti-alias filter sits at
+230 Hz) and a softer hammer tip to match (a 4 ms pulse, flat to well above the band; a 1.5 ms
+pulse spans less than a sample at 512 Hz), 2 hits per DOF instead of 5, the same 16 hammer points (46 DOFs), 3 sensors, 4 s
+records and windows; noise drawn log-uniform (force 0.02–0.1 N rms, response 0.003–0.03 m/s²
+rms) and the distributed damping drawn (α 0.4–1.0 rad/s, β 5e-4–1.1e-3 s/rad).
+
+**Sealed truth.** :func:`simulate_case` writes the test folder (what the diagnosis may read), the
+simulator's ``<folder>.truth.json`` beside it, and the case itself as ``<folder>.sealed.json``;
+only :func:`score_case` opens the last two.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from ema.errors import InputError
+
+__all__ = [
+    "BlindCase",
+    "KINDS",
+    "OUT_OF_LIBRARY",
+    "generate_cases",
+    "draw_case",
+    "blind_campaign",
+    "simulate_case",
+    "sealed_path_for",
+    "score_case",
+    "CaseScore",
+    "SuiteScore",
+    "score_suite",
+    "run_case",
+]
+
+KINDS: tuple[str, ...] = ("null", "single", "double", "out_of_library")
+_KIND_P = (0.2, 0.4, 0.2, 0.2)
+#: Out-of-library effects and their parameter ranges.
+OUT_OF_LIBRARY: Mapping[str, str] = {
+    "partial_stiffness": "stiffness of one half of the top beam × 0.35–0.7 or × 1.5–3",
+    "sensor_gain": "one accelerometer's gain × 0.7–0.9 or × 1.1–1.3",
+    "distributed_mass": "0.15–0.6 kg spread over the nodes of one leg's two coils",
+    "foreign_damper": "a damper (x, z) to ground at one foot, 5–40 N·s/m",
+}
+#: Gap ranges of a library effect's size: most-affected mode's |Δf|/f, and Δζ/ζ.
+STRUCTURAL_GAP = (0.005, 0.05)
+DAMPING_GAP = (0.3, 2.0)
+_DAMPING_TYPES = ("damper", "region_damping")
+#: The gap that sizes an effect is measured on the modes a 4 s record resolves (above 1 Hz;
+#: below, the suspension and first leg modes span a few spectral lines only).
+_GAP_FROM_HZ = 1.0
+#: UFF header date of re-written files (fixed, as the simulator's: same seed, same bytes).
+_WRITTEN = __import__("datetime").datetime(2021, 3, 25, 12, 0, 0)
+
+
+@dataclass(frozen=True)
+class BlindCase:
+    """One blind campaign, as drawn (the sealed truth).
+
+    ``effects`` are the library effects as ``{"type", "target", "value"}``; ``ool`` the
+    out-of-library effect (``{"type", ...}``) or None.
+    """
+
+    suite_seed: int
+    index: int
+    kind: str
+    effects: tuple[Mapping[str, Any], ...]
+    ool: Mapping[str, Any] | None
+    rayleigh: tuple[float, float]
+    force_noise: float
+    response_noise: float
+    seed: int
+
+    @property
+    def name(self) -> str:
+        return f"blind_{self.suite_seed}_{self.index:03d}"
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["effects"] = [dict(e) for e in self.effects]
+        d["ool"] = None if self.ool is None else dict(self.ool)
+        return d
+
+
+# ---------------------------------------------------------------------------------------------
+# Generation
+
+
+_GEN_CACHE: dict = {}
+
+
+def _generator_engine() -> Any:
+    """A reduced model of the nominal Rollo with the default campaign's test DOFs, to turn a gap
+    size into a parameter value (the generator's own: the diagnosis never sees it)."""
+    hit = _GEN_CACHE.get("engine")
+    if hit is not None:
+        return hit
+    from correlation.compare.geometry import map_dofs
+    from correlation.virtual.campaign import load_campaign
+
+    from .candidates import Engine, candidate_library
+
+    campaign = load_campaign()
+    nominal = campaign.nominal
+    sensors = [(s.point, s.mass) for s in campaign.sensors]
+    cands = candidate_library(nominal, sensor_points=[p for p, _ in sensors])
+    test = campaign.hammer_dofs
+    outs = campaign.output_dofs
+    mapping = map_dofs(list(dict.fromkeys(list(test) + list(outs))), nominal)
+    engine = Engine(nominal, cands, sensors=sensors, mapping=mapping, test_dofs=test, sensor_dofs=outs, band_hz=(0.0, 40.0), cache=_GEN_CACHE.setdefault("model", {}))
+    _GEN_CACHE["engine"] = (engine, cands, campaign)
+    return _GEN_CACHE["engine"]
+
+
+def _gap(engine: Any, effects: Sequence[tuple[Any, float]], alpha: float, beta: float, base: Any, damping: bool) -> float:
+    pred = engine.predict(list(effects), alpha, beta)
+    f0, z0 = base.frequency, base.damping
+    keep0 = f0 >= _GAP_FROM_HZ
+    f, z = pred.frequency, pred.damping
+    out = 0.0
+    for i in np.flatnonzero(keep0):
+        j = int(np.argmin(np.abs(f - f0[i]) / f0[i]))
+        if damping:
+            out = max(out, abs(z[j] - z0[i]) / z0[i])
+        else:
+            out = max(out, abs(f[j] - f0[i]) / f0[i])
+    return out
+
+
+def _value_for_gap(engine: Any, cand: Any, target: float, sign: int, alpha: float, beta: float) -> float | None:
+    """Bisection in the candidate's log parameter for the value whose gap equals ``target``;
+    None when the target is out of reach well inside the prior range (90 % of its log width)."""
+    base = engine.predict([], alpha, beta)
+    damping = cand.type in _DAMPING_TYPES
+    if cand.type in ("stiffness", "mass", "bands"):
+        u0 = math.log(cand.null)
+        u_end = math.log(cand.upper) if sign > 0 else math.log(cand.lower)
+    elif cand.type == "joint":
+        u0, u_end = math.log(cand.upper * 30), math.log(cand.lower)
+    else:  # added mass, dampers, lossy regions: from almost nothing upwards
+        u0, u_end = math.log(cand.lower * 1e-3), math.log(cand.upper)
+    inner = 0.1 * (math.log(cand.upper) - math.log(cand.lower))
+    u_far = u_end - inner if u_end > u0 else u_end + inner
+    if _gap(engine, [(cand, math.exp(u_far))], alpha, beta, base, damping) < target:
+        return None
+    lo, hi = u0, u_far
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        g = _gap(engine, [(cand, math.exp(mid))], alpha, beta, base, damping)
+        if g < target:
+            lo = mid
+        else:
+            hi = mid
+        if abs(hi - lo) < 1e-4:
+            break
+    return math.exp(0.5 * (lo + hi))
+
+
+def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
+    return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+
+
+def _draw_effect(rng: np.random.Generator, cands: Sequence[Any], engine: Any, alpha: float, beta: float, *, types: Sequence[str] | None = None,
+                 avoid: Sequence[str] = ()) -> dict[str, Any]:
+    """A random library effect whose gap is drawn in the noticeable-to-large range (a candidate
+    that cannot open the drawn gap inside its prior range is replaced by another draw)."""
+    from .candidates import EFFECT_TYPES
+
+    types = list(types or EFFECT_TYPES)
+    for _ in range(100):
+        kind = str(rng.choice(types))
+        pool = [c for c in cands if c.type == kind and c.name not in avoid]
+        cand = pool[int(rng.integers(len(pool)))]
+        if cand.type == "spires":
+            value = cand.null + float(rng.choice([-1.0, -0.5, 0.5, 1.0]))
+            return {"type": cand.type, "target": cand.target, "value": value}
+        sign = 1 if rng.uniform() < 0.5 else -1
+        if cand.type in ("joint", "added_mass") or cand.type in _DAMPING_TYPES:
+            sign = 1
+        target = _log_uniform(rng, *(DAMPING_GAP if cand.type in _DAMPING_TYPES else STRUCTURAL_GAP))
+        value = _value_for_gap(engine, cand, target, sign, alpha, beta)
+        if value is not None:
+            return {"type": cand.type, "target": cand.target, "value": float(value), "gap": float(target)}
+    raise InputError("could not draw an effect of noticeable size", field="effects")  # pragma: no cover
+
+
+def _draw_ool(rng: np.random.Generator) -> dict[str, Any]:
+    kind = str(rng.choice(sorted(OUT_OF_LIBRARY)))
+    side = str(rng.choice(["left", "right"]))
+    if kind == "partial_stiffness":
+        scale = _log_uniform(rng, 0.35, 0.7) if rng.uniform() < 0.5 else _log_uniform(rng, 1.5, 3.0)
+        return {"type": kind, "side": side, "scale": scale, "where": f"top_beam ({side} half)"}
+    if kind == "sensor_gain":
+        gain = float(rng.uniform(0.7, 0.9)) if rng.uniform() < 0.5 else float(rng.uniform(1.1, 1.3))
+        return {"type": kind, "sensor": int(rng.integers(3)), "gain": gain, "where": "sensor"}
+    if kind == "distributed_mass":
+        return {"type": kind, "side": side, "mass": _log_uniform(rng, 0.15, 0.6), "where": f"{side}_leg (coils)"}
+    return {"type": kind, "side": side, "value": _log_uniform(rng, 5.0, 40.0), "where": f"foot_{side}"}
+
+
+def draw_case(seed: int, index: int, kind: str | None = None) -> BlindCase:
+    """Case ``index`` of suite ``seed`` (a pure function of both); ``kind`` forces the kind
+    (otherwise it cycles through a shuffled block of 10 holding the shares of :data:`KINDS`)."""
+    engine, cands, _ = _generator_engine()
+    rng = np.random.default_rng([int(seed), int(index), 7])
+    if kind is None:
+        block = np.repeat(np.arange(4), [int(round(10 * p)) for p in _KIND_P])
+        rng_block = np.random.default_rng([int(seed), int(index // 10), 11])
+        kind = KINDS[int(rng_block.permutation(block)[index % 10])]
+    elif kind not in KINDS:
+        raise InputError(f"kind must be one of {', '.join(KINDS)}; got {kind!r}", field="kind")
+    alpha = float(rng.uniform(0.4, 1.0))
+    beta = float(rng.uniform(5e-4, 1.1e-3))
+    effects: list[dict[str, Any]] = []
+    ool = None
+    if kind == "single":
+        effects.append(_draw_effect(rng, cands, engine, alpha, beta))
+    elif kind == "double":
+        first = _draw_effect(rng, cands, engine, alpha, beta, types=["stiffness", "mass", "joint", "spires", "added_mass", "bands"])
+        second_types = list(_DAMPING_TYPES) if rng.uniform() < 0.5 else None
+        avoid = [f"{first['type']}:{first['target']}"]
+        second = _draw_effect(rng, cands, engine, alpha, beta, types=second_types, avoid=avoid)
+        while second["target"] == first["target"]:
+            second = _draw_effect(rng, cands, engine, alpha, beta, types=second_types, avoid=avoid)
+        effects += [first, second]
+    elif kind == "out_of_library":
+        ool = _draw_ool(rng)
+    return BlindCase(
+        int(seed), int(index), kind, tuple(effects), ool, (alpha, beta),
+        _log_uniform(rng, 0.02, 0.1), _log_uniform(rng, 0.003, 0.03), int(rng.integers(1, 2**31 - 1)),
+    )
+
+
+def generate_cases(n: int, seed: int = 0) -> list[BlindCase]:
+    """``n`` blind cases of suite ``seed``; case k depends on ``(seed, k)`` only."""
+    if n < 1:
+        raise InputError(f"n must be >= 1; got {n}", field="n")
+    return [draw_case(seed, k) for k in range(n)]
+
+
+# ---------------------------------------------------------------------------------------------
+# Campaigns
+
+
+def _candidate(name_type: str, target: str) -> Any:
+    _, cands, _ = _generator_engine()
+    for c in cands:
+        if c.type == name_type and c.target == target:
+            return c
+    raise InputError(f"no candidate {name_type}:{target}", field="effects")
+
+
+def _ool_model(nominal: Any, ool: Mapping[str, Any]) -> tuple[Any, list[Any]]:
+    """The nominal model changed by an out-of-library effect, and effects to apply on top."""
+    from correlation.fe.assembly import Damper, LumpedMass
+    from correlation.virtual.effects import StiffnessScale
+
+    from ema import DOF
+
+    s = nominal.structure
+    kind = ool["type"]
+    if kind == "partial_stiffness":
+        sign = 1.0 if ool["side"] == "left" else -1.0
+        beams = []
+        for b in s.beams:
+            if b.region == "top_beam":
+                x = [s.coords[s.index[n]][0] for n in b.nodes]
+                if min(sign * x[0], sign * x[1]) >= -1e-9 and max(sign * x[0], sign * x[1]) > 1e-9:
+                    b = replace(b, region="ool:top_beam_half")
+            beams.append(b)
+        model = replace(nominal, structure=replace(s, beams=tuple(beams)))
+        return model, [StiffnessScale("ool:top_beam_half", float(ool["scale"]))]
+    if kind == "distributed_mass":
+        nodes = sorted(set(s.region_nodes(f"spring_lower_{ool['side']}")) | set(s.region_nodes(f"spring_upper_{ool['side']}")))
+        m = float(ool["mass"]) / len(nodes)
+        return nominal.with_elements(masses=[LumpedMass(int(n), m, region="ool:cable", name=f"cable:{n}") for n in nodes]), []
+    if kind == "foreign_damper":
+        node = nominal.point(f"foot_{ool['side']}").node
+        return nominal.with_elements(dampers=[Damper(DOF(node, d), None, float(ool["value"]), region="ool:foot_damper", name=f"foot:{d}") for d in (1, 3)]), []
+    return nominal, []
+
+
+def blind_campaign(case: BlindCase) -> Any:
+    """The :class:`~correlation.virtual.campaign.Campaign` of a case (the default lab campaign,
+    lightened, with the case's truth)."""
+    from correlation.virtual.campaign import Excitation
+
+    _, _, base = _generator_engine()
+    effects = []
+    for e in case.effects:
+        effects.append(_candidate(e["type"], e["target"]).effect(float(e["value"])))
+    nominal = base.nominal
+    if case.ool is not None and case.ool["type"] != "sensor_gain":
+        nominal, extra = _ool_model(nominal, case.ool)
+        effects += extra
+    acq = replace(base.acquisition, sampling_rate=512.0, force_noise=case.force_noise, response_noise=case.response_noise)
+    return replace(
+        base,
+        name=case.name,
+        description=f"blind case {case.index} of suite {case.suite_seed}",
+        effects=tuple(effects),
+        rayleigh=tuple(case.rayleigh),
+        acquisition=acq,
+        excitation=replace(base.excitation, hits=2, pulse_width=0.004),
+        faults=(),
+        seed=int(case.seed),
+        nominal=nominal,
+    )
+
+
+def sealed_path_for(folder: str | Path) -> Path:
+    folder = Path(folder)
+    return folder.parent / f"{folder.name}.sealed.json"
+
+
+def _apply_gain(folder: Path, sensor: int, gain: float) -> None:
+    """Scale one response channel of every time record (a calibration error of that sensor)."""
+    from ema.io.uff import read_time, write_time
+    setup = json.loads((folder / "setup.json").read_text())
+    for f in setup["files"]:
+        path = folder / f
+        hits = read_time(path)
+        out = []
+        for h in hits:
+            resp = np.array(h.response, dtype=float, copy=True)
+            resp[sensor] *= gain
+            out.append(replace(h, response=resp))
+        write_time(path, out, binary=True, created=_WRITTEN)
+
+
+def simulate_case(case: BlindCase, folder: str | Path) -> Path:
+    """Simulate a case into ``folder`` (test files only) and seal its truth beside it."""
+    from correlation.virtual.simulate import simulate_campaign
+
+    folder = Path(folder)
+    simulate_campaign(blind_campaign(case), folder, progress=False)
+    if case.ool is not None and case.ool["type"] == "sensor_gain":
+        _apply_gain(folder, int(case.ool["sensor"]), float(case.ool["gain"]))
+    sealed_path_for(folder).write_text(json.dumps(case.to_dict(), indent=1, sort_keys=True) + "\n")
+    return folder
+
+
+# ---------------------------------------------------------------------------------------------
+# Running and scoring
+
+
+def _true_size(effect: Mapping[str, Any]) -> float:
+    c = _candidate(effect["type"], effect["target"])
+    return float(c.size(float(effect["value"])))
+
+
+@dataclass(frozen=True)
+class CaseScore:
+    """One case scored against its sealed truth.
+
+    ``true_types``/``true_targets`` list the library effects (``"out_of_library"`` or nothing);
+    ``found`` the diagnosis' selected effects as ``(type, target)``; ``top1`` whether the first
+    selected effect is the (a) true one; ``both`` whether every true effect was selected;
+    ``flagged`` whether the verdict is "unexplained"; ``false_alarm`` (null cases) whether any gap
+    was reported; ``size_errors``/``covered`` per true effect that was found: relative error of
+    its size and whether the 90 % interval holds the true value; ``shrink`` the shrinkage of the
+    dominant gap measure (all modes) and ``shrink_held_out`` on the held-out modes.
+    """
+
+    name: str
+    kind: str
+    verdict: str
+    true_types: tuple[str, ...]
+    true_targets: tuple[str, ...]
+    found: tuple[tuple[str, str], ...]
+    top1: bool | None
+    both: bool | None
+    flagged: bool | None
+    false_alarm: bool | None
+    size_errors: tuple[float, ...]
+    covered: tuple[bool, ...]
+    shrink: float | None
+    shrink_held_out: float | None
+    seconds: float
+    predicted_type: str
+    detail: Mapping[str, Any] = field(default_factory=dict)
+
+
+def _shrink_of(gap: Mapping[str, Any], damping_only: bool) -> tuple[float | None, float | None]:
+    key = "mean_abs_dzeta_pct" if damping_only else "mean_abs_df_pct"
+    s = gap.get("shrinkage", {}).get(key)
+    ho = gap.get("held_out")
+    sh = None if not ho else ho.get("shrinkage", {}).get(key)
+    return s, sh
+
+
+def score_case(case: BlindCase, result: Mapping[str, Any], *, seconds: float = 0.0) -> CaseScore:
+    """Score a diagnosis (``Diagnosis.to_dict()``) against the case's truth."""
+    verdict = str(result["verdict"])
+    selected = [e for e in result["effects"] if e["selected"]]
+    found = tuple((e["type"], e["region"]) for e in selected)
+    truth = [(e["type"], e["target"]) for e in case.effects]
+    if verdict == "explained" and selected:
+        predicted = selected[0]["type"]
+    elif verdict == "unexplained":
+        predicted = "unexplained"
+    else:
+        predicted = "none"
+    top1 = both = flagged = false_alarm = None
+    if case.kind == "null":
+        false_alarm = verdict != "no significant gap"
+    elif case.kind == "single":
+        top1 = bool(verdict == "explained" and found and found[0] == truth[0])
+    elif case.kind == "double":
+        both = bool(verdict == "explained" and all(t in found for t in truth))
+        top1 = bool(verdict == "explained" and found and found[0] in truth)
+    else:
+        flagged = verdict == "unexplained"
+    errors, covered = [], []
+    if verdict == "explained":
+        for e in case.effects:
+            for s in selected:
+                if (s["type"], s["region"]) == (e["type"], e["target"]):
+                    true_size = _true_size(e)
+                    errors.append(abs(s["size"] - true_size) / abs(true_size) if true_size != 0 else float("nan"))
+                    lo, hi = s["interval_90"]
+                    covered.append(bool(lo <= float(e["value"]) <= hi))
+    damping_only = bool(case.effects) and all(e["type"] in _DAMPING_TYPES for e in case.effects)
+    shrink, shrink_ho = _shrink_of(result.get("gap", {}), damping_only)
+    return CaseScore(
+        case.name, case.kind, verdict, tuple(t for t, _ in truth) or ((case.ool["type"],) if case.ool else ()),
+        tuple(g for _, g in truth) or ((case.ool.get("where", ""),) if case.ool else ()), found, top1, both, flagged, false_alarm,
+        tuple(errors), tuple(covered), shrink, shrink_ho, float(seconds), predicted,
+        {"selected": [{k: s[k] for k in ("type", "region", "value", "interval_90", "score")} for s in selected],
+         "truth": [dict(e) for e in case.effects], "ool": None if case.ool is None else dict(case.ool)},
+    )
+
+
+def run_case(case: BlindCase, workdir: str | Path, *, cache: dict | None = None, keep: bool = False) -> tuple[CaseScore, dict[str, Any]]:
+    """Simulate, diagnose (reading only the test folder and the nominal model) and score one
+    case: a pure function of the case (``cache`` only memoises the model side)."""
+    import shutil
+
+    from .diagnosis import diagnose_folder
+
+    workdir = Path(workdir)
+    folder = workdir / case.name
+    t0 = time.perf_counter()
+    simulate_case(case, folder)
+    t1 = time.perf_counter()
+    diagnosis = diagnose_folder(folder, cache=cache)
+    result = diagnosis.to_dict()
+    t2 = time.perf_counter()
+    score = score_case(case, result, seconds=t2 - t0)
+    if not keep:
+        shutil.rmtree(folder, ignore_errors=True)
+        for p in (folder.parent / f"{folder.name}.truth.json", sealed_path_for(folder)):
+            p.unlink(missing_ok=True)
+    result["timings_s"]["simulate_s"] = t1 - t0
+    return score, result
+
+
+@dataclass(frozen=True)
+class SuiteScore:
+    """The blind suite's figures (see :func:`score_suite`)."""
+
+    n_campaigns: int
+    counts: Mapping[str, int]
+    single_top1: float | None
+    double_both: float | None
+    null_false_alarm: float | None
+    out_of_library_flagged: float | None
+    size_err_median: float | None
+    size_within_20pct: float | None
+    interval_coverage: float | None
+    shrink_median: float | None
+    shrink_held_out_median: float | None
+    confusion: Mapping[str, Mapping[str, int]]
+    total_s: float
+    per_case_s_median: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _rate(values: Sequence[bool | None]) -> float | None:
+    v = [bool(x) for x in values if x is not None]
+    return float(np.mean(v)) if v else None
+
+
+def _median(values: Sequence[float | None]) -> float | None:
+    v = [float(x) for x in values if x is not None and np.isfinite(x)]
+    return float(np.median(v)) if v else None
+
+
+def score_suite(scores: Sequence[CaseScore], *, total_s: float = 0.0) -> SuiteScore:
+    """Aggregate: top-1 of single-effect cases; both effects found in two-effect cases; false
+    alarms in null cases; out-of-library cases reported as unexplained; median relative size
+    error and 90 %-interval coverage of the effects found; median shrinkage of the gap in cases
+    diagnosed right (all modes, and the held-out modes); the confusion matrix of the true effect
+    type (rows; "none" for null cases, "out_of_library") against the first selected type
+    (columns; "none" for no gap, "unexplained")."""
+    counts = {k: sum(1 for s in scores if s.kind == k) for k in KINDS}
+    right = [s for s in scores if (s.kind == "single" and s.top1) or (s.kind == "double" and s.both)]
+    errors = [e for s in scores for e in s.size_errors]
+    covered = [c for s in scores for c in s.covered]
+    confusion: dict[str, dict[str, int]] = {}
+    for s in scores:
+        row = "none" if s.kind == "null" else ("out_of_library" if s.kind == "out_of_library" else s.true_types[0])
+        confusion.setdefault(row, {})
+        confusion[row][s.predicted_type] = confusion[row].get(s.predicted_type, 0) + 1
+    return SuiteScore(
+        n_campaigns=len(scores),
+        counts=counts,
+        single_top1=_rate([s.top1 for s in scores if s.kind == "single"]),
+        double_both=_rate([s.both for s in scores if s.kind == "double"]),
+        null_false_alarm=_rate([s.false_alarm for s in scores if s.kind == "null"]),
+        out_of_library_flagged=_rate([s.flagged for s in scores if s.kind == "out_of_library"]),
+        size_err_median=_median(errors),
+        size_within_20pct=_rate([e <= 0.2 for e in errors if np.isfinite(e)]),
+        interval_coverage=_rate(covered),
+        shrink_median=_median([s.shrink for s in right]),
+        shrink_held_out_median=_median([s.shrink_held_out for s in right]),
+        confusion=confusion,
+        total_s=float(total_s),
+        per_case_s_median=float(np.median([s.seconds for s in scores])) if scores else 0.0,
+    )

@@ -1,0 +1,233 @@
+"""Where the gap lies: per mode, per DOF, per region and per frequency band — from the nominal
+model and the test data only (no candidate is fitted here).
+
+- **Modes**: each paired mode's Δf/f, Δζ, 1 − MACX, change of complexity (MPC) and
+  participation (scaling) error, each also divided by its uncertainty
+  (:class:`~correlation.diagnose.observations.Observations`), so that noise is not read as a
+  gap; modes are ranked by their robust normalised misfit.
+- **DOFs**: CoMAC and eCoMAC over the paired modes (Lieven & Ewins 1988; Hunt 1992), per test DOF
+  and per test point.
+- **Regions**: (1) sensitivity-based localisation (Lallement & Piranda 1990; Friswell,
+  Mottershead & Ahmadian 2001): for each named region, the misfit reduction a one-parameter
+  change of its stiffness, of its mass and of its damping would buy to first order,
+  ``Δχ² = (gᵀr)²/(gᵀg)`` with ``g = ∂r/∂log p`` at the nominal (every frequency follows the
+  mode's strain-energy fraction in the region, every damping its dissipation fraction); (2) the
+  residual energy of the modal force residual ``(K − ω²M)φ̂`` with SEREP-expanded test shapes
+  (O'Callahan et al. 1989), split by region as ``|φ̂ᴴK_rφ̂ − ω²φ̂ᴴM_rφ̂|``, as a share; (3) the
+  mean 1 − CoMAC of the test DOFs in the region. Regions are ranked by (1); (2) and (3) are
+  shown beside it (the expanded residual smears over the regions its basis modes share).
+- **Bands**: the relative error between the measured FRFs and the FRFs the nominal model
+  synthesises (same exponential window), per frequency band and per sensor.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from .candidates import Candidate, Engine, Fit, residuals
+from .observations import Observations
+
+__all__ = ["Localization", "localize", "mode_table", "frf_errors", "DEFAULT_BANDS_HZ"]
+
+#: Frequency bands of the FRF comparison (Hz): suspension and first leg modes, the bending and
+#: torsion cluster, axial and higher bending, and the dense cluster above 20 Hz.
+DEFAULT_BANDS_HZ: tuple[tuple[float, float], ...] = ((0.5, 2.0), (2.0, 5.0), (5.0, 10.0), (10.0, 20.0), (20.0, 40.0))
+
+
+@dataclass(frozen=True, eq=False)
+class Localization:
+    """The "where" evidence: tables as lists of dicts (JSON-ready), ranked."""
+
+    modes: tuple[dict, ...]
+    regions: tuple[dict, ...]
+    dofs: tuple[dict, ...]
+    bands: tuple[dict, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"modes": list(self.modes), "regions": list(self.regions), "dofs": list(self.dofs), "bands": list(self.bands)}
+
+
+def _mpc(v: np.ndarray) -> float:
+    from ema.complexity import mpc
+
+    return float(np.atleast_1d(mpc(np.asarray(v)[:, None]))[0])
+
+
+def mode_table(obs: Observations, fit: Fit) -> list[dict]:
+    """One row per test mode: the gap between the test and the fitted model ``fit``."""
+    from correlation.compare.mac import macx
+
+    pred, res = fit.prediction, fit.residuals
+    rows = []
+    vec = res.vector.reshape(-1, 4)
+    for a, i in enumerate(res.modes):
+        j = res.pairs.get(i)
+        row: dict[str, Any] = {"test_mode": int(obs.modes[i]) + 1, "frequency_hz": float(obs.frequency[i]), "damping_ratio": float(obs.damping[i]),
+                               "paired": j is not None, "misfit": float(np.sum(vec[a] ** 2))}
+        if j is not None:
+            v = pred.shapes[:, j]
+            u = obs.raw_shapes[:, i]
+            c_raw = np.vdot(v, u) / float(np.real(np.vdot(v, v)))
+            l_t = obs.participation[:, i] if obs.participation is not None else None
+            row.update({
+                "model_frequency_hz": float(pred.frequency[j]),
+                "df_pct": float(100 * (pred.frequency[j] - obs.frequency[i]) / obs.frequency[i]),
+                "model_damping_ratio": float(pred.damping[j]),
+                "dzeta_pct": float(100 * (pred.damping[j] - obs.damping[i]) / obs.damping[i]),
+                "one_minus_macx": float(1.0 - macx(u, v)),
+                "mpc_test": float(obs.mpc[i]),
+                "mpc_model": _mpc(v),
+                "participation_error_pct": float(100 * np.linalg.norm(l_t - pred.outputs[:, j] / c_raw) / np.linalg.norm(l_t)) if l_t is not None and pred.outputs.shape[0] else float("nan"),
+                "z_frequency": float(res.raw[a, 0]),
+                "z_damping": float(res.raw[a, 1]),
+                "z_shape": float(res.raw[a, 2]),
+                "z_participation": float(res.raw[a, 3]),
+            })
+        rows.append(row)
+    return rows
+
+
+def frf_errors(engine: Engine, fit: Fit, frf: Any, *, bands: Sequence[tuple[float, float]] = DEFAULT_BANDS_HZ, band_hz: tuple[float, float] | None = None) -> dict[str, Any]:
+    """Relative error ``‖H_model − H_test‖/‖H_test‖`` of the model FRFs (inertance, the test's
+    window applied) overall (within ``band_hz``), per band and per sensor."""
+    lo, hi = band_hz or engine.band_hz
+    f = np.asarray(frf.frequency, dtype=float)
+    sel = (f >= max(lo, bands[0][0] if bands else lo)) & (f <= hi) & (f > 0)
+    freq = f[sel]
+    out_idx = [frf.outputs.index(d) for d in engine.sensor_dofs]
+    in_idx = [frf.inputs.index(d) for d in engine.test_dofs]
+    data = frf.with_quantity("inertance").data if frf.quantity != "inertance" else frf.data
+    Ht = data[np.ix_(out_idx, in_idx, np.flatnonzero(sel))]
+    Hm = engine.inertance(list(fit.effects), fit.alpha, fit.beta, freq, decay=float(frf.exponential_decay))
+
+    def err(mask_f: np.ndarray, rows: Any = slice(None)) -> float:
+        t = Ht[rows][..., mask_f]
+        m = Hm[rows][..., mask_f]
+        den = float(np.sum(np.abs(t) ** 2))
+        return float(math.sqrt(np.sum(np.abs(m - t) ** 2) / den)) if den > 0 else float("nan")
+
+    every = np.ones(freq.size, dtype=bool)
+    per_band = [{"band_hz": [float(a), float(b)], "error": err((freq >= a) & (freq < b))} for a, b in bands if np.any((freq >= a) & (freq < b))]
+    per_sensor = [{"sensor": str(d), "error": err(every, k)} for k, d in enumerate(engine.sensor_dofs)]
+    return {"overall": err(every), "bands": per_band, "sensors": per_sensor}
+
+
+def _regions(engine: Engine, candidates: Sequence[Candidate]) -> list[str]:
+    names = []
+    for c in candidates:
+        if c.type in ("stiffness", "mass", "region_damping") and c.target not in names:
+            names.append(c.target)
+    return names
+
+
+def _linear_gain(engine: Engine, obs: Observations, null: Fit, cand: Candidate, step: float = 0.02) -> float:
+    """First-order misfit reduction of a one-parameter change of ``cand`` at the nominal."""
+    from .candidates import Prediction
+
+    r0 = null.residuals
+    if cand.type in ("stiffness", "mass"):
+        value = 1.0 + step
+        h = math.log(value)
+    else:  # a damping: a small dissipation against the Rayleigh damping already there
+        value = cand.lower * 10.0
+        h = 1.0
+    pred = engine.predict([(cand, value)], null.alpha, null.beta)
+    r1 = residuals(obs, pred, modes=r0.modes, pairs=r0.pairs)
+    g = (r1.vector - r0.vector) / h
+    gg = float(g @ g)
+    return float((g @ r0.vector) ** 2 / gg) if gg > 0 else 0.0
+
+
+def _force_residual_energy(engine: Engine, obs: Observations, null: Fit, regions: Sequence[str]) -> dict[str, float]:
+    """Share of the modal force residual energy ``|φ̂ᴴ(K_r − ω²M_r)φ̂|`` per region, SEREP-expanded
+    test shapes (basis: the nominal's flexible modes, no more than the test DOFs)."""
+    variant = engine.variant(())
+    S = variant.selection(engine.mapping_test)
+    phi = variant.phi
+    w2 = variant.omega2
+    flexible = np.flatnonzero(w2 > (2 * np.pi * 0.35) ** 2)
+    m = min(flexible.size, max(len(engine.test_dofs) - 2, 1))
+    basis = phi[:, flexible[:m]]
+    SB = np.asarray(S @ basis)
+    E = basis @ np.linalg.pinv(SB, rcond=1e-8)
+    out = {r: 0.0 for r in regions}
+    leaves = {r: engine._leaves(r, variant.K) for r in regions}
+    mleaves = {r: engine._leaves(r, variant.M) for r in regions}
+    for i in null.residuals.pairs:
+        x = E @ obs.shapes[:, i]
+        w = (2 * np.pi * obs.frequency[i]) ** 2
+        k_total = float(np.real(np.vdot(x, variant.K0 @ x)))
+        if k_total <= 0:
+            continue
+        for r in regions:
+            kr = sum(float(np.real(np.vdot(x, variant.K[l] @ x))) for l in leaves[r])
+            mr = sum(float(np.real(np.vdot(x, variant.M[l] @ x))) for l in mleaves[r])
+            out[r] += abs(kr - w * mr) / k_total
+    total = sum(out.values())
+    return {r: (v / total if total > 0 else 0.0) for r, v in out.items()}
+
+
+def localize(engine: Engine, obs: Observations, null: Fit, candidates: Sequence[Candidate], *, frf: Any = None) -> Localization:
+    """The "where" evidence for a test against the nominal model (``null``: its Rayleigh fit)."""
+    from correlation.compare.comac import comac, ecomac
+
+    modes = mode_table(obs, null)
+    ranked_modes = sorted(modes, key=lambda r: -r["misfit"])
+    for k, r in enumerate(ranked_modes, 1):
+        r["rank"] = k
+    # DOFs
+    pairs = null.residuals.pairs
+    dofs: list[dict] = []
+    if len(pairs) >= 1:
+        ti = sorted(pairs)
+        a = obs.shapes[:, ti]
+        b = null.prediction.shapes[:, [pairs[i] for i in ti]]
+        cm = comac(a, b)
+        ec = ecomac(a, b)
+        for d, c1, c2 in zip(obs.dofs, cm, ec):
+            dofs.append({"dof": str(d), "node": int(d.node), "comac": float(c1), "ecomac": float(c2)})
+    node_region: dict[int, list[str]] = {}
+    names = _regions(engine, candidates)
+    structure = engine.prepared.structure
+    for r in names:
+        for n in structure.region_nodes(r):
+            node_region.setdefault(int(n), []).append(r)
+    # regions
+    by_region: dict[str, dict[str, Any]] = {r: {"region": r, "stiffness": 0.0, "mass": 0.0, "damping": 0.0} for r in names}
+    for c in candidates:
+        if c.type in ("stiffness", "mass", "region_damping"):
+            key = {"stiffness": "stiffness", "mass": "mass", "region_damping": "damping"}[c.type]
+            by_region[c.target][key] = _linear_gain(engine, obs, null, c)
+    energy = _force_residual_energy(engine, obs, null, names)
+    comac_by_region: dict[str, list[float]] = {}
+    for row in dofs:
+        for r in node_region.get(row["node"], []):
+            comac_by_region.setdefault(r, []).append(1.0 - row["comac"])
+    regions = []
+    for r, row in by_region.items():
+        score = max(row["stiffness"], row["mass"], row["damping"])
+        kind = max(("stiffness", "mass", "damping"), key=lambda k: row[k])
+        regions.append({
+            "region": r, "score": float(score), "dominant": kind,
+            "evidence": {
+                "sensitivity_stiffness": float(row["stiffness"]), "sensitivity_mass": float(row["mass"]), "sensitivity_damping": float(row["damping"]),
+                "force_residual_share": float(energy.get(r, 0.0)),
+                "one_minus_comac": float(np.mean(comac_by_region[r])) if r in comac_by_region else None,
+                "test_dofs": len(comac_by_region.get(r, [])),
+            },
+        })
+    regions.sort(key=lambda x: -x["score"])
+    for k, r in enumerate(regions, 1):
+        r["rank"] = k
+    bands: list[dict] = []
+    if frf is not None:
+        err = frf_errors(engine, null, frf)
+        bands = [dict(b, sensors=None) for b in err["bands"]]
+        for b in bands:
+            b.pop("sensors")
+        bands.append({"band_hz": list(engine.band_hz), "error": err["overall"], "per_sensor": err["sensors"]})
+    return Localization(tuple(ranked_modes), tuple(regions), tuple(dofs), tuple(bands))

@@ -1,0 +1,352 @@
+"""The test side of the diagnosis: identified modes with their uncertainties.
+
+Every residual of the diagnosis is divided by an uncertainty, so that noise is not read as a gap.
+Two sources make it up (Kennedy & O'Hagan 2001: measurement error plus model discrepancy):
+
+- the identification's own uncertainty: MLMM's standard deviations of frequency and damping
+  (``ModalModel.frequency_std``/``damping_std``), and, for shapes and participation factors,
+  the Fisher information of the least-squares fit of the FRFs with the poles held
+  (:func:`shape_uncertainty`: ``var ψ_dr = σ_d² / Σ_{k,f} |∂H_dk/∂ψ_dr|²``, ``σ_d²`` the fit's
+  residual variance at hammer DOF d, and likewise for the participation at each sensor);
+- floors (:class:`NoiseModel`) for what neither sees: identification bias of overlapping modes,
+  leakage, the truncated modal basis of the model. The floors are calibrated on null campaigns
+  (no effect; seeds disjoint from the blind suite's) so that the normalised residuals of a
+  correct model have unit variance (``docs/diagnosis.md``, ``benchmarks/calibrate_noise.py``).
+
+A test shape is compared after normalisation to unit length, so its uncertainty is carried by
+the normalised shape ``u = ψ/‖ψ‖``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any, Sequence
+
+import numpy as np
+
+from ema import DOF, ModalModel
+from ema.complexity import mpc
+from ema.errors import InputError
+
+__all__ = ["NoiseModel", "Observations", "observations_from_model", "shape_uncertainty"]
+
+
+@dataclass(frozen=True)
+class NoiseModel:
+    """Uncertainty floors (model discrepancy) added in quadrature to the identification's own,
+    and the robust likelihood's tail.
+
+    Each test mode carries four scalar residuals — frequency, damping, shape (``√(1 − MAC)``) and
+    participation (relative error of the sensors' participation factors, which carry the modal
+    scaling) — each divided by a standard deviation made of the identification's own
+    (MLMM, Fisher) and floors that grow with what makes identification biased:
+
+    - ``overlap``: the modal overlap M of the mode with the nominal model's other modes (0 for an
+      isolated mode, 1 for a twin at the same frequency, more in a dense, heavily damped
+      cluster: its poles and shapes are estimated jointly and mix);
+    - the exponential window's damping ``ζ_w = decay/ω`` (a mode whose peak the window
+      dominates spans few spectral lines);
+    - the mode's damping ζ (a wide peak).
+
+    Attributes
+    ----------
+    frequency, frequency_overlap, frequency_window, frequency_damping
+        Relative frequency floor ``√(a² + (a_M M)² + (a_w ζ_w³)² + (a_ζ ζ²)²)``.
+    damping, damping_overlap, damping_window, damping_damping, damping_abs
+        Relative damping floor ``√(a² + (a_M M)² + (a_w ζ_w²)² + (a_ζ ζ)²)``, and an absolute one.
+    shape, shape_overlap, shape_window, shape_damping
+        Floor of ``√(1 − MAC)``: ``√(a² + (a_M M)² + (a_w ζ_w)² + (a_ζ ζ)²)``.
+    participation, participation_overlap, participation_window, participation_damping
+        Floor of the relative participation error, same form as the shape's.
+    nu
+        Degrees of freedom of the Student-t likelihood of each scalar residual (heavy tails: an
+        outlier mode counts logarithmically; Lange, Little & Taylor 1989).
+    unpaired
+        Normalised residual charged to each scalar of a test mode the model leaves unpaired: more
+        than any pairing costs, so that a model never gains by losing a pair (test modes the
+        nominal model cannot pair at all are left out of the diagnosis beforehand).
+
+    The floors' defaults are the maximum-likelihood values on 12 null campaigns of calibration
+    seed 9001 (``benchmarks/calibrate_noise.py``; disjoint from the blind suite's seeds).
+    """
+
+    frequency: float = 6.6e-5
+    frequency_overlap: float = 3.3e-4
+    frequency_window: float = 2.4
+    frequency_damping: float = 0.0
+    damping: float = 2.5e-3
+    damping_overlap: float = 7.7e-3
+    damping_window: float = 5.0
+    damping_damping: float = 0.0
+    damping_abs: float = 1.0e-4
+    shape: float = 5.2e-3
+    shape_overlap: float = 0.062
+    shape_window: float = 1.17
+    shape_damping: float = 0.0
+    participation: float = 6.5e-3
+    participation_overlap: float = 0.044
+    participation_window: float = 0.56
+    participation_damping: float = 0.0
+    nu: float = 4.0
+    unpaired: float = 1000.0
+
+    def __post_init__(self) -> None:
+        for key in self.__dataclass_fields__:
+            v = float(getattr(self, key))
+            if not (np.isfinite(v) and v >= 0):
+                raise InputError(f"noise model {key} must be finite and >= 0; got {v}", field=key)
+            object.__setattr__(self, key, v)
+        if self.nu <= 0:
+            raise InputError(f"noise model nu must be > 0; got {self.nu}", field="nu")
+
+    def robust(self, r: np.ndarray) -> np.ndarray:
+        """Pseudo-residuals ``sign(r)·√((ν+1) log(1 + r²/ν))``: their squares are −2 log of the
+        Student-t density up to a constant, so least squares on them is the robust fit."""
+        r = np.asarray(r, dtype=float)
+        return np.sign(r) * np.sqrt((self.nu + 1.0) * np.log1p(r * r / self.nu))
+
+
+@dataclass(frozen=True, eq=False)
+class Observations:
+    """Identified modes ready for the diagnosis (one column per test mode, by frequency).
+
+    Attributes
+    ----------
+    frequency, damping
+        Hz; ratios.
+    frequency_std, damping_std
+        The identification's standard deviations (MLMM; 0 when unknown).
+    shapes
+        Unit-length shapes at ``dofs`` (complex, ``n_dofs × n``); ``raw_shapes`` as identified
+        (their scale carries the residues).
+    shape_noise
+        Expected ``1 − MAC`` of each shape from the FRF noise alone (Fisher).
+    participation, references
+        Participation factors at the sensors (``n_ref × n``).
+    participation_noise
+        Expected relative squared error of each participation vector from the FRF noise alone.
+    window_damping
+        ``ζ_w = decay/ω``: the damping the exponential window added to each mode.
+    overlap
+        N, the nominal model's other modes within ±2ζf of each mode (set by :meth:`with_overlap`).
+    mpc
+        Modal phase collinearity of each shape.
+    modes
+        Indices into the identified model.
+    noise
+        The floors.
+    """
+
+    frequency: np.ndarray
+    frequency_std: np.ndarray
+    damping: np.ndarray
+    damping_std: np.ndarray
+    shapes: np.ndarray
+    raw_shapes: np.ndarray
+    shape_noise: np.ndarray
+    dofs: tuple[DOF, ...]
+    participation: np.ndarray | None
+    participation_noise: np.ndarray | None
+    references: tuple[DOF, ...]
+    window_damping: np.ndarray
+    overlap: np.ndarray
+    mpc: np.ndarray
+    modes: np.ndarray
+    noise: NoiseModel = field(default_factory=NoiseModel)
+    scale: float = 1.0
+
+    @property
+    def n_modes(self) -> int:
+        return int(self.frequency.size)
+
+    @property
+    def frequency_sigma(self) -> np.ndarray:
+        n = self.noise
+        floor = np.sqrt(n.frequency**2 + (n.frequency_overlap * self.overlap) ** 2 + (n.frequency_window * self.window_damping**3) ** 2
+                        + (n.frequency_damping * self.damping**2) ** 2)
+        return self.scale * np.hypot(self.frequency_std, floor * self.frequency)
+
+    @property
+    def damping_sigma(self) -> np.ndarray:
+        n = self.noise
+        floor = np.sqrt(n.damping**2 + (n.damping_overlap * self.overlap) ** 2 + (n.damping_window * self.window_damping**2) ** 2
+                        + (n.damping_damping * self.damping) ** 2)
+        return self.scale * np.sqrt(self.damping_std**2 + (floor * self.damping) ** 2 + n.damping_abs**2)
+
+    @property
+    def shape_sigma(self) -> np.ndarray:
+        """Standard deviation of ``√(1 − MAC)``."""
+        n = self.noise
+        floor = np.sqrt(n.shape**2 + (n.shape_overlap * self.overlap) ** 2 + (n.shape_window * self.window_damping) ** 2
+                        + (n.shape_damping * self.damping) ** 2)
+        return self.scale * np.sqrt(self.shape_noise + floor**2)
+
+    @property
+    def participation_sigma(self) -> np.ndarray:
+        """Standard deviation of the relative participation error."""
+        n = self.noise
+        floor = np.sqrt(n.participation**2 + (n.participation_overlap * self.overlap) ** 2 + (n.participation_window * self.window_damping) ** 2
+                        + (n.participation_damping * self.damping) ** 2)
+        base = np.zeros(self.n_modes) if self.participation_noise is None else self.participation_noise
+        return self.scale * np.sqrt(base + floor**2)
+
+    def with_noise(self, noise: NoiseModel) -> "Observations":
+        return replace(self, noise=noise)
+
+    def with_scale(self, scale: float) -> "Observations":
+        """Every standard deviation × ``scale`` (the continuation of the fits starts wide)."""
+        return replace(self, scale=float(scale))
+
+    def with_overlap(self, overlap: Sequence[float]) -> "Observations":
+        o = np.asarray(overlap, dtype=float)
+        if o.shape != self.frequency.shape:
+            raise InputError(f"overlap has shape {o.shape}; expected {self.frequency.shape}", field="overlap")
+        return replace(self, overlap=o)
+
+    def select(self, keep: Sequence[int]) -> "Observations":
+        """A subset of the modes (indices into this object)."""
+        k = np.asarray(list(keep), dtype=int)
+        return replace(
+            self,
+            frequency=self.frequency[k], frequency_std=self.frequency_std[k], damping=self.damping[k], damping_std=self.damping_std[k],
+            shapes=self.shapes[:, k], raw_shapes=self.raw_shapes[:, k], shape_noise=self.shape_noise[k],
+            participation=None if self.participation is None else self.participation[:, k],
+            participation_noise=None if self.participation_noise is None else self.participation_noise[k],
+            window_damping=self.window_damping[k], overlap=self.overlap[k], mpc=self.mpc[k], modes=self.modes[k],
+        )
+
+
+def shape_uncertainty(frf: Any, model: ModalModel) -> tuple[np.ndarray, np.ndarray | None]:
+    """Standard deviations of the shapes and of the participation factors of an identified model.
+
+    From the Fisher information of the FRF fit with the poles held (each real and imaginary
+    component): ``σ(ψ_dr)² = s_d² / (2 Σ_{k,f} |q l_kr / (s − λ_r)|²)`` with ``s_d²`` the mean squared
+    fit residual of the FRFs at DOF d, and the same with the roles of shapes and participation
+    swapped. The FRFs are evaluated as the identification did (the exponential window's decay
+    and the quantity factor ``q``). Returns ``(shape_std (n_dofs × n), participation_std
+    (n_ref × n) or None)``, in the model's shape and participation units.
+    """
+    from ema.identify.lsfd import evaluate, laplace
+
+    if model.participation is None:
+        raise InputError("the identified model has no participation factors", field="participation")
+    lo, hi = model.metadata.get("band_hz", (float(frf.frequency[0]), float(frf.frequency[-1])))
+    lo = max(float(lo), float(frf.frequency[frf.frequency > 0][0]))
+    sub = frf.select(band=(lo, float(hi)))
+    s, q = laplace(sub)
+    # orientation: shapes at the FRF inputs (roving hammer) or at the outputs
+    if set(model.dofs) >= set(sub.inputs) and set(model.references) >= set(sub.outputs):
+        H = np.transpose(sub.data, (1, 0, 2))
+        rows, refs = sub.inputs, sub.outputs
+    elif set(model.dofs) >= set(sub.outputs) and set(model.references) >= set(sub.inputs):
+        H = sub.data
+        rows, refs = sub.outputs, sub.inputs
+    else:
+        raise InputError("the identified model's DOFs and references do not match the FRF set's inputs and outputs", field="dofs")
+    ri = [model.dofs.index(d) for d in rows]
+    ci = [model.references.index(r) for r in refs]
+    psi = model.shapes[ri]
+    part = model.participation[ci]
+    LR = None if model.lower_residual is None else model.lower_residual[np.ix_(ri, ci)]
+    UR = None if model.upper_residual is None else model.upper_residual[np.ix_(ri, ci)]
+    Hm = evaluate(s, model.poles, psi, part, LR, UR, q)
+    res = np.abs(H - Hm) ** 2
+    s2_row = res.mean(axis=(1, 2))  # per shape DOF
+    s2_ref = res.mean(axis=(0, 2))  # per reference
+    g = np.abs(q[None, :] / (s[None, :] - model.poles[:, None])) ** 2  # (n, f)
+    G = g.sum(axis=1)  # (n,)
+    info_psi = np.einsum("kr,r->r", np.abs(part) ** 2, G)  # Σ_k |l_kr|² Σ_f |g|²
+    info_l = np.einsum("dr,r->r", np.abs(psi) ** 2, G)
+    shape_std = np.full(model.shapes.shape, np.nan)
+    shape_std[ri] = np.sqrt(s2_row[:, None] / (2.0 * info_psi[None, :]))
+    part_std = np.full(model.participation.shape, np.nan)
+    part_std[ci] = np.sqrt(s2_ref[:, None] / (2.0 * info_l[None, :]))
+    return shape_std, part_std
+
+
+def _phase_aligned(psi: np.ndarray) -> np.ndarray:
+    """Unit-length shapes rotated so that their largest component is real and positive."""
+    norm = np.linalg.norm(psi, axis=0)
+    u = psi / np.where(norm > 0, norm, 1.0)[None, :]
+    k = np.argmax(np.abs(u), axis=0)
+    ph = u[k, np.arange(u.shape[1])]
+    return u * (np.abs(ph) / np.where(np.abs(ph) > 0, ph, 1.0))[None, :]
+
+
+def observations_from_model(
+    model: ModalModel,
+    *,
+    frf: Any = None,
+    noise: NoiseModel | None = None,
+    band_hz: tuple[float, float] | None = None,
+    exclude: Sequence[int] = (),
+) -> Observations:
+    """Test observations from an identified model.
+
+    Parameters
+    ----------
+    model
+        Identified modes: shapes at the test (hammer) DOFs, participation at the sensors; MLMM
+        standard deviations used when present.
+    frf
+        The FRF set it was identified from: gives the shape and participation uncertainties
+        (:func:`shape_uncertainty`); without it only the floors count.
+    noise
+        The floors (:class:`NoiseModel`).
+    band_hz
+        Keep modes in this band (Hz).
+    exclude
+        Indices of modes to leave out (e.g. the identification's low-confidence modes).
+    """
+    noise = noise or NoiseModel()
+    if model.n_modes == 0:
+        raise InputError("the identified model has no modes", field="modes")
+    f = model.frequency
+    keep = np.ones(f.size, dtype=bool)
+    keep[list(exclude)] = False
+    keep &= f > 0
+    keep &= model.damping < 0.5
+    if band_hz is not None:
+        keep &= (f >= band_hz[0]) & (f <= band_hz[1])
+    idx = np.flatnonzero(keep)
+    idx = idx[np.argsort(f[idx], kind="stable")]
+    if idx.size == 0:
+        raise InputError("no identified mode left in the band after the exclusions", field="modes")
+    fstd = np.zeros(f.size) if model.frequency_std is None else np.nan_to_num(np.asarray(model.frequency_std, dtype=float), nan=0.0)
+    zstd = np.zeros(f.size) if model.damping_std is None else np.nan_to_num(np.asarray(model.damping_std, dtype=float), nan=0.0)
+    raw = model.shapes
+    norm = np.linalg.norm(raw, axis=0)
+    u = _phase_aligned(raw)
+    part = model.participation
+    shape_noise = np.zeros(f.size)
+    part_noise = None if part is None else np.zeros(f.size)
+    decay = 0.0
+    if frf is not None and part is not None:
+        sstd, pstd = shape_uncertainty(frf, model)
+        # E[1 − MAC] from independent noise ≈ the error's squared norm relative to the shape's
+        rel = np.nan_to_num(sstd / np.where(norm > 0, norm, 1.0)[None, :], nan=0.0)
+        shape_noise = 2.0 * np.sum(rel**2, axis=0)
+        if pstd is not None:
+            pn = np.sum(np.abs(part) ** 2, axis=0)
+            part_noise = 2.0 * np.sum(np.nan_to_num(pstd, nan=0.0) ** 2, axis=0) / np.where(pn > 0, pn, 1.0)
+        decay = float(getattr(frf, "exponential_decay", 0.0))
+    omega = 2 * np.pi * f
+    m_mpc = np.atleast_1d(mpc(raw))
+    return Observations(
+        frequency=f[idx],
+        frequency_std=fstd[idx],
+        damping=model.damping[idx],
+        damping_std=zstd[idx],
+        shapes=u[:, idx],
+        raw_shapes=raw[:, idx],
+        shape_noise=shape_noise[idx],
+        dofs=tuple(model.dofs),
+        participation=None if part is None else part[:, idx],
+        participation_noise=None if part_noise is None else part_noise[idx],
+        references=tuple(model.references),
+        window_damping=decay / omega[idx],
+        overlap=np.zeros(idx.size),
+        mpc=m_mpc[idx],
+        modes=idx,
+        noise=noise,
+    )

@@ -1,0 +1,411 @@
+"""Reduced-order models of the nominal structure and its variants, for fast candidate fits.
+
+The gap diagnosis fits dozens of candidate effects, each a parametric change of the nominal FE
+model. Re-solving the sparse eigenproblem (n ≈ 2300 reduced DOFs) at every evaluation would
+cost 0.1–0.2 s; instead every candidate is evaluated in a **Ritz subspace** (Rayleigh–Ritz;
+Friswell & Mottershead 1995, ch. 6) built once:
+
+- a :class:`Variant` is one structural form of the model (the nominal; the nominal with one
+  rigid joint replaced by springs; another number of locked spires in one spring), assembled
+  once, with its reduced region parts ``K_r = TᵀK_r,gT``, ``M_r``, ``C_r``. Every parameter of
+  the library acts on these parts *linearly* (region scales, unit lumped masses, unit dampers,
+  unit joint springs), so ``∂K/∂p`` is a region part exactly;
+- a :class:`Space` is a Ritz basis of a variant: its lowest undamped modes plus, for every
+  parameter direction ``D = ∂K/∂p`` (or ``∂M/∂p``, ``∂C/∂p``), the static corrections
+  ``(K₀ − σM₀)⁻¹ D φ_r`` of the modes in the band (the first-order change of the modes lies in
+  their span: Nelson's shape derivative is a combination of the other modes and these vectors).
+  All parts are projected once (``VᵀK_rV``); an evaluation is a dense eigenproblem of size m ≈ 60–120;
+- :func:`damped_modes` adds the damping (Rayleigh, lossy regions, dampers) in the basis of the
+  undamped Ritz modes: the complex modes of the Duncan form (Lisitano et al. 2021, A2–A6),
+  scaled to ``ψᵀAψ = 1`` so that the residue of mode r between DOFs d and k is ``φ_d φ_k``.
+
+:func:`exact_modes` solves the sparse problem of a variant at given multipliers, to verify a
+Ritz result (the fits of the candidates that matter are checked against it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+import scipy.linalg as la
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ema import DOF
+from ema.errors import InputError, NumericalError
+
+__all__ = [
+    "CANDIDATE_PREFIX",
+    "Direction",
+    "Variant",
+    "Space",
+    "Undamped",
+    "Damped",
+    "build_variant",
+    "build_space",
+    "undamped_modes",
+    "damped_modes",
+    "proportional_modes",
+    "exact_modes",
+    "synthesize_inertance",
+]
+
+_TWO_PI = 2.0 * math.pi
+#: Shift of the factorisation, as in :func:`correlation.fe.eigen.solve_modes`: ``K − σM`` is
+#: positive definite for a free–free structure.
+_SIGMA = -((_TWO_PI * 0.05) ** 2)
+#: Parts whose region name starts with this are candidate elements (unit masses, unit dampers,
+#: joint springs): their multiplier is 0 in the nominal model.
+CANDIDATE_PREFIX = "cand:"
+
+
+@dataclass(frozen=True)
+class Direction:
+    """A parameter direction: which matrix (``"K"``, ``"M"`` or ``"C"``) and which parts, with
+    weights, make ``∂(matrix)/∂p`` (e.g. a stiffness scale of a group is the sum of its leaf parts)."""
+
+    matrix: str
+    parts: tuple[tuple[str, float], ...]
+
+    def __post_init__(self) -> None:
+        if self.matrix not in ("K", "M", "C"):
+            raise InputError(f"direction matrix must be 'K', 'M' or 'C'; got {self.matrix!r}", field="matrix")
+
+
+@dataclass(frozen=True, eq=False)
+class Variant:
+    """One structural form of the model, assembled and reduced once.
+
+    Attributes
+    ----------
+    key
+        What makes it differ from the nominal (``()`` for the nominal, e.g.
+        ``(("joint", "knee_left"),)``).
+    model
+        The prepared FE model (sensor masses and the candidates' unit elements included).
+    K, M, C
+        Reduced region parts (``n × n`` sparse), by region.
+    defaults
+        Multiplier of every part in the nominal state (``K``/``M``/``C`` → part → value): 1 for
+        the structure, 0 for candidate elements, the reference stiffness for joint springs.
+    transform
+        ``T`` (``N × n``), global DOFs from the reduced ones.
+    omega2, phi
+        The variant's lowest undamped modes at the default multipliers (``ϕᵀM₀ϕ = 1``).
+    """
+
+    key: tuple
+    model: Any
+    K: Mapping[str, sp.csr_matrix]
+    M: Mapping[str, sp.csr_matrix]
+    C: Mapping[str, sp.csr_matrix]
+    defaults: Mapping[str, Mapping[str, float]]
+    transform: sp.csr_matrix
+    omega2: np.ndarray
+    phi: np.ndarray
+    K0: sp.csr_matrix = field(repr=False)
+    M0: sp.csr_matrix = field(repr=False)
+    _lu: Any = field(repr=False)
+
+    @property
+    def n(self) -> int:
+        return int(self.K0.shape[0])
+
+    def parts(self, matrix: str) -> Mapping[str, sp.csr_matrix]:
+        return {"K": self.K, "M": self.M, "C": self.C}[matrix]
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """``(K₀ − σM₀)⁻¹ rhs``."""
+        return self._lu.solve(np.asarray(rhs, dtype=float))
+
+    def selection(self, mapping: Any) -> sp.csr_matrix:
+        """The reduced-DOF selection ``S T`` of a DOF mapping made for the nominal model (joints
+        append nodes at the end of the global DOF list; their columns are zero)."""
+        S = mapping.matrix
+        N = int(self.transform.shape[0])
+        if S.shape[1] < N:
+            S = sp.hstack([S, sp.csr_matrix((S.shape[0], N - S.shape[1]))]).tocsr()
+        elif S.shape[1] > N:
+            raise InputError(f"the DOF mapping is for {S.shape[1]} FE DOFs; the variant has {N}", field="mapping")
+        return (S @ self.transform).tocsr()
+
+
+def _reduce(parts: Mapping[str, sp.spmatrix], T: sp.csr_matrix) -> dict[str, sp.csr_matrix]:
+    Tt = T.T.tocsr()
+    return {k: (Tt @ v @ T).tocsr() for k, v in parts.items()}
+
+
+def _lowest(K: sp.csr_matrix, M: sp.csr_matrix, lu: Any, count: int) -> tuple[np.ndarray, np.ndarray]:
+    n = K.shape[0]
+    count = min(count, n - 2)
+    op = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
+    try:
+        w, v = spla.eigsh(K, k=count, M=M, sigma=_SIGMA, which="LM", OPinv=op, tol=0.0, v0=np.ones(n))
+    except (RuntimeError, spla.ArpackError, spla.ArpackNoConvergence) as err:
+        raise NumericalError(f"shift-invert Lanczos failed: {err}") from err
+    order = np.argsort(w)
+    w, v = w[order], v[:, order]
+    v = v / np.sqrt(np.einsum("ir,ir->r", v, M @ v))[None, :]
+    big = np.argmax(np.abs(v), axis=0)
+    v = v * np.sign(v[big, np.arange(v.shape[1])])[None, :]
+    return np.clip(w, 0.0, None), v
+
+
+def build_variant(model: Any, key: tuple = (), *, defaults: Mapping[str, Mapping[str, float]] | None = None, count: int = 40) -> Variant:
+    """Assemble and reduce ``model`` once; its ``count`` lowest modes at the default multipliers.
+
+    ``defaults`` overrides the multiplier of given parts (``{"K": {"cand:joint:knee_left:r": 1e5}}``);
+    every other part is 1, or 0 when its region starts with :data:`CANDIDATE_PREFIX`.
+    """
+    asm = model.assemble()
+    T = asm.transform.tocsr()
+    K, M, C = _reduce(asm.stiffness_parts, T), _reduce(asm.mass_parts, T), _reduce(asm.damping_parts, T)
+    dflt: dict[str, dict[str, float]] = {}
+    for name, parts in (("K", K), ("M", M), ("C", C)):
+        dflt[name] = {k: (0.0 if k.startswith(CANDIDATE_PREFIX) else 1.0) for k in parts}
+        dflt[name].update({k: float(v) for k, v in (defaults or {}).get(name, {}).items() if k in parts})
+    n = T.shape[1]
+    K0 = sp.csr_matrix((n, n))
+    M0 = sp.csr_matrix((n, n))
+    for k, v in K.items():
+        if dflt["K"][k] != 0.0:
+            K0 = K0 + dflt["K"][k] * v
+    for k, v in M.items():
+        if dflt["M"][k] != 0.0:
+            M0 = M0 + dflt["M"][k] * v
+    K0, M0 = sp.csr_matrix(K0), sp.csr_matrix(M0)
+    try:
+        lu = spla.splu((K0 - _SIGMA * M0).tocsc())
+    except RuntimeError as err:
+        raise NumericalError(f"the model {key or 'nominal'} has a singular shifted stiffness: {err}") from err
+    w, v = _lowest(K0, M0, lu, count)
+    return Variant(tuple(key), model, K, M, C, {k: dict(v2) for k, v2 in dflt.items()}, T, w, v, K0, M0, lu)
+
+
+class Space:
+    """A Ritz basis ``V`` (``n × m``, ``VᵀM₀V = I``) of a variant, with the parts projected on it
+    on first use (``VᵀK_rV``, ``m × m``) and ``K0``/``M0``/``C0``, the sums at the defaults."""
+
+    def __init__(self, variant: Variant, V: np.ndarray, directions: Sequence[Direction] = ()) -> None:
+        self.variant = variant
+        self.V = V
+        self.directions = tuple(directions)
+        self._proj: dict[tuple[str, str], np.ndarray] = {}
+        self._rows: dict[Any, np.ndarray] = {}
+        self.K0 = _sym(V.T @ (variant.K0 @ V))
+        self.M0 = _sym(V.T @ (variant.M0 @ V))
+        C0 = np.zeros((V.shape[1], V.shape[1]))
+        for k, f in variant.defaults["C"].items():
+            if f != 0.0:
+                C0 += f * self.part("C", k)
+        self.C0 = C0
+
+    @property
+    def m(self) -> int:
+        return int(self.V.shape[1])
+
+    def part(self, matrix: str, name: str) -> np.ndarray:
+        """The projected part ``Vᵀ P V`` of region ``name`` of ``matrix`` (``K``, ``M``, ``C``)."""
+        key = (matrix, name)
+        hit = self._proj.get(key)
+        if hit is None:
+            parts = self.variant.parts(matrix)
+            if name not in parts:
+                raise InputError(f"no {matrix} part {name!r} in the reduced model {self.variant.key or 'nominal'}", field="multipliers")
+            hit = _sym(self.V.T @ (parts[name] @ self.V))
+            self._proj[key] = hit
+        return hit
+
+    def at(self, key: Any, selection: sp.csr_matrix) -> np.ndarray:
+        """``S V`` for a reduced-DOF selection (cached under ``key``)."""
+        hit = self._rows.get(key)
+        if hit is None:
+            hit = np.asarray(selection @ self.V)
+            self._rows[key] = hit
+        return hit
+
+    def matrices(self, multipliers: Mapping[str, Mapping[str, float]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``K``, ``M``, ``C`` (``m × m``) with the given multipliers (part → value) changed from
+        the defaults (``C`` holds the dampers' and nothing else: Rayleigh and lossy regions are
+        added by the caller, who knows their coefficients)."""
+        out = []
+        d = self.variant.defaults
+        for name, base in (("K", self.K0), ("M", self.M0), ("C", self.C0)):
+            A = base.copy()
+            for part, value in multipliers.get(name, {}).items():
+                delta = float(value) - d[name].get(part, 0.0)
+                if delta != 0.0:
+                    A += delta * self.part(name, part)
+            out.append(A)
+        return out[0], out[1], out[2]
+
+
+def _orthonormal(V: np.ndarray, M: sp.csr_matrix, rtol: float = 1e-11) -> np.ndarray:
+    """An M-orthonormal basis of span(V), dependent columns dropped."""
+    scale = np.sqrt(np.einsum("ir,ir->r", V, M @ V))
+    V = V / np.where(scale > 0, scale, 1.0)[None, :]
+    G = V.T @ (M @ V)
+    G = 0.5 * (G + G.T)
+    w, U = np.linalg.eigh(G)
+    keep = w > rtol * w.max()
+    return V @ (U[:, keep] / np.sqrt(w[keep])[None, :])
+
+
+def build_space(
+    variant: Variant,
+    directions: Sequence[Direction] = (),
+    *,
+    band_hz: float = 45.0,
+    extra: Iterable[np.ndarray] = (),
+) -> Space:
+    """The Ritz space of ``variant``: its modes, the static corrections of the modes below
+    ``band_hz`` for each direction, and any ``extra`` vectors (reduced DOFs, ``n × k``)."""
+    omega_band = _TWO_PI * band_hz
+    band = np.flatnonzero(variant.omega2 <= omega_band**2)
+    phi_b = variant.phi[:, band]
+    cols = [variant.phi]
+    for d in directions:
+        parts = variant.parts(d.matrix)
+        rhs = np.zeros_like(phi_b)
+        for part, w in d.parts:
+            if part not in parts:
+                raise InputError(f"no {d.matrix} part {part!r} in the variant {variant.key or 'nominal'}", field="directions")
+            rhs += w * (parts[part] @ phi_b)
+        if d.matrix == "M":
+            rhs = rhs * variant.omega2[band][None, :]
+        if np.any(rhs):
+            cols.append(variant.solve(rhs))
+    cols.extend(np.atleast_2d(np.asarray(x, dtype=float).T).T for x in extra)
+    V = _orthonormal(np.hstack(cols), variant.M0)
+    return Space(variant, V, directions)
+
+
+def _sym(A: np.ndarray) -> np.ndarray:
+    return 0.5 * (A + A.T)
+
+
+@dataclass(frozen=True, eq=False)
+class Undamped:
+    """Undamped Ritz modes: ``omega2`` (rad²/s², ascending) and ``Y`` (``m × m``, ``YᵀMY = I``)
+    in the space's coordinates (reduced shapes ``V Y``)."""
+
+    omega2: np.ndarray
+    Y: np.ndarray
+    K: np.ndarray
+    M: np.ndarray
+
+    @property
+    def frequency(self) -> np.ndarray:
+        return np.sqrt(np.clip(self.omega2, 0.0, None)) / _TWO_PI
+
+
+def undamped_modes(K: np.ndarray, M: np.ndarray) -> Undamped:
+    """Dense generalised eigenproblem of the projected matrices."""
+    try:
+        w, Y = la.eigh(K, M, check_finite=False)
+    except la.LinAlgError as err:
+        raise NumericalError(f"the projected mass matrix is not positive definite: {err}") from err
+    return Undamped(np.clip(w, 0.0, None), Y, K, M)
+
+
+@dataclass(frozen=True, eq=False)
+class Damped:
+    """Complex modes in the space's coordinates.
+
+    ``poles`` (Im > 0, ascending |s|), ``shapes`` (``m × R`` complex, space coordinates) scaled to
+    ``ψᵀAψ = 1``: the receptance residue between DOFs d and k is ``φ_d φ_k`` with ``φ = S V shapes``.
+    """
+
+    poles: np.ndarray
+    shapes: np.ndarray
+
+    @property
+    def frequency(self) -> np.ndarray:
+        return np.abs(self.poles) / _TWO_PI
+
+    @property
+    def damping(self) -> np.ndarray:
+        return -self.poles.real / np.abs(self.poles)
+
+
+def proportional_modes(und: Undamped, alpha: float, beta: float, keep: np.ndarray) -> Damped:
+    """Complex modes under Rayleigh damping only (exact: the undamped shapes, ζ = α/2ω + βω/2)."""
+    w = np.sqrt(und.omega2[keep])
+    zeta = alpha / (2.0 * w) + beta * w / 2.0
+    ok = zeta < 1.0
+    w, zeta, idx = w[ok], zeta[ok], keep[ok]
+    wd = w * np.sqrt(1.0 - zeta**2)
+    poles = -zeta * w + 1j * wd
+    eta = 1.0 / np.sqrt(2j * wd)
+    return Damped(poles, und.Y[:, idx] * eta[None, :])
+
+
+def damped_modes(und: Undamped, C: np.ndarray, keep: np.ndarray) -> Damped:
+    """Complex modes of damping ``C`` (space coordinates) in the basis of the undamped modes
+    ``keep`` (Duncan form, state matrix ``[[0, I], [−Ω², −C_r]]``); underdamped modes only."""
+    Yk = und.Y[:, keep]
+    Cr = _sym(Yk.T @ C @ Yk)
+    w2 = und.omega2[keep]
+    m = keep.size
+    state = np.zeros((2 * m, 2 * m))
+    state[:m, m:] = np.eye(m)
+    state[m:, :m] = -np.diag(w2)
+    state[m:, m:] = -Cr
+    lam, vec = la.eig(state, check_finite=False)
+    if not np.all(np.isfinite(lam)):
+        raise NumericalError("the damped eigenproblem returned non-finite poles")
+    scale = max(float(np.sqrt(w2.max())), 1.0)
+    sel = np.flatnonzero(lam.imag > 1e-9 * scale)
+    sel = sel[np.argsort(np.abs(lam[sel]), kind="stable")]
+    lam = lam[sel]
+    eta = vec[:m, sel]
+    a = np.einsum("ir,ir->r", eta, Cr @ eta) + 2.0 * lam * np.einsum("ir,ir->r", eta, eta)
+    eta = eta / np.sqrt(a)[None, :]
+    return Damped(lam, Yk @ eta)
+
+
+def exact_modes(variant: Variant, multipliers: Mapping[str, Mapping[str, float]], count: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    """The sparse eigen-solution of ``variant`` with part multipliers changed from the defaults:
+    ``(ω² (count,), ϕ (n × count))``, mass-normalised."""
+    mats = []
+    for name, base in (("K", variant.K0), ("M", variant.M0)):
+        A = base
+        parts = variant.parts(name)
+        for part, value in multipliers.get(name, {}).items():
+            delta = float(value) - variant.defaults[name].get(part, 0.0)
+            if delta != 0.0:
+                A = A + delta * parts[part]
+        mats.append(sp.csr_matrix(A))
+    K, M = mats
+    try:
+        lu = spla.splu((K - _SIGMA * M).tocsc())
+    except RuntimeError as err:
+        raise NumericalError(f"singular shifted stiffness at the given parameters: {err}") from err
+    return _lowest(K, M, lu, count)
+
+
+def synthesize_inertance(
+    und: Undamped,
+    C: np.ndarray,
+    out_rows: np.ndarray,
+    in_rows: np.ndarray,
+    s: np.ndarray,
+    keep: np.ndarray,
+) -> np.ndarray:
+    """Inertance ``s² Φ_o (s²I + sC_r + Ω²)⁻¹ Φ_iᵀ`` at complex ``s`` (rad/s), ``(n_out, n_in, n_s)``,
+    by modal superposition over the undamped modes ``keep`` (rigid-body modes included).
+    ``out_rows``/``in_rows`` are ``S V`` of the output and input DOFs (``n × m``)."""
+    Yk = und.Y[:, keep]
+    Cr = _sym(Yk.T @ C @ Yk)
+    W = np.diag(und.omega2[keep])
+    Po = out_rows @ Yk
+    Pi = in_rows @ Yk
+    I = np.eye(keep.size)
+    H = np.empty((Po.shape[0], Pi.shape[0], s.size), dtype=complex)
+    for j, sj in enumerate(s):
+        X = np.linalg.solve(sj * sj * I + sj * Cr + W, Pi.T)
+        H[:, :, j] = (sj * sj) * (Po @ X)
+    return H

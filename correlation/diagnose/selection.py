@@ -1,0 +1,287 @@
+"""Which effect: evidence, stepwise selection, "unexplained", and candidates the data cannot tell apart.
+
+**Evidence.** Each model class (the nominal with Rayleigh damping, plus a set of candidate
+effects) is scored by its Laplace-approximated log evidence (Beck & Yuen 2004; Mthembu et al.
+2011; :class:`~correlation.diagnose.candidates.Fit`): the best robust log-likelihood minus an
+Occam factor ``log(prior width / posterior width)`` per parameter. We use it rather than BIC
+because the observations are heterogeneous (frequencies known to 1e-4, damping to a few %,
+shapes and participation in between) and the candidates' parameters are pinned by the data to
+very different degrees: BIC charges every parameter ``½ ln n`` whatever the data say about it,
+while the evidence charges each parameter what it actually costs — the log ratio of its physical
+prior range to the width the data leave it — and it needs nothing beyond the Hessian that the
+Levenberg–Marquardt fit already has. BIC is reported beside it.
+
+**Stepwise selection.** Starting from the null model, every remaining candidate is added in
+turn and fitted together with the effects already chosen (and α, β); the best is accepted if its
+log evidence exceeds the current model's by the threshold ``ln N + ln(odds)``: the prior
+probability of "one more effect" is shared among the N candidates, and ``odds`` (20 by default)
+is the posterior odds asked for. A fit that ends on its prior's bound is not accepted (the
+effect would have to be larger than physically plausible to explain the data: a sign of an effect
+outside the library). At most ``max_effects`` effects.
+
+**Unexplained.** After the selection, the final model's robust misfit per test mode is compared
+with the null distribution of that statistic (calibrated on null campaigns,
+``benchmarks/calibrate_noise.py``): above ``unexplained_misfit`` the gap is reported as not
+explained by the library, with the modes and residual kinds that carry it, and the effects found
+are reported as the nearest candidates rather than as the explanation.
+
+**Indistinguishable candidates.** Two candidates the data cannot tell apart predict the test
+modes within the measurement uncertainty of each other: at each step, an alternative whose log
+evidence is within ``margin`` of the chosen one and whose fitted predictions differ from the
+chosen one's by less than one standard deviation per mode on average is listed beside it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from .candidates import Candidate, Engine, Fit, fit_effects
+from .observations import Observations
+
+__all__ = ["SelectionSettings", "Step", "Selection", "select_effects", "prediction_distance", "score_test"]
+
+
+@dataclass(frozen=True)
+class SelectionSettings:
+    """Settings of the stepwise selection (see the module notes).
+
+    Attributes
+    ----------
+    odds
+        Posterior odds an added effect must reach (with a prior shared among the candidates).
+    max_effects
+        Largest number of effects selected.
+    unexplained_misfit
+        Robust misfit per test mode above which the remaining gap is unexplained.
+    margin
+        Log-evidence margin within which an alternative may be indistinguishable.
+    distinct
+        Mean squared prediction difference per mode (in standard deviations) below which two
+        fitted candidates are indistinguishable.
+    grid_points
+        Grid points of a new effect's parameter search.
+    screen
+        At step k ≥ 2, only the candidates with the ``screen/(k−1)`` (at least 2) largest
+        score-test statistics at the current model (Rao's score test: the misfit reduction a
+        first-order step of the candidate's parameter buys) and as many of the best of the first
+        step are fitted (every candidate is fitted at the first step).
+    """
+
+    odds: float = 20.0
+    max_effects: int = 3
+    unexplained_misfit: float = 4.0
+    margin: float = 6.0
+    distinct: float = 1.0
+    grid_points: int = 9
+    screen: int = 6
+
+    def threshold(self, n_candidates: int) -> float:
+        return math.log(max(n_candidates, 1)) + math.log(self.odds)
+
+
+@dataclass(frozen=True, eq=False)
+class Step:
+    """One step of the selection: the model it starts from, every trial, the best and whether it
+    was accepted (``gain`` is the best trial's log-evidence gain over ``base``)."""
+
+    base: Fit
+    trials: tuple[Fit, ...]
+    best: int
+    gain: float
+    accepted: bool
+    reason: str
+    indistinguishable: tuple[tuple[int, float, float], ...] = ()
+
+    @property
+    def chosen(self) -> Fit:
+        return self.trials[self.best]
+
+    def new_candidate(self, k: int) -> Candidate:
+        return self.trials[k].effects[-1][0]
+
+
+@dataclass(frozen=True, eq=False)
+class Selection:
+    """The outcome of :func:`select_effects`.
+
+    Attributes
+    ----------
+    null
+        The nominal model with Rayleigh damping fitted.
+    steps
+        Every step, the last one being the first not accepted (or the ``max_effects``-th).
+    final
+        The model with the accepted effects.
+    verdict
+        ``"no significant gap"``, ``"explained"`` or ``"unexplained"``.
+    threshold
+        The log-evidence gain an effect needed.
+    misfit_null, misfit_final
+        Robust misfit per test mode of the null and the final model.
+    elapsed_s
+        Time spent.
+    """
+
+    null: Fit
+    steps: tuple[Step, ...]
+    final: Fit
+    verdict: str
+    threshold: float
+    misfit_null: float
+    misfit_final: float
+    settings: SelectionSettings = field(default_factory=SelectionSettings)
+    elapsed_s: float = 0.0
+
+    @property
+    def selected(self) -> tuple[tuple[Candidate, float], ...]:
+        return self.final.effects
+
+    @property
+    def ranking(self) -> tuple[Fit, ...]:
+        """The first step's trials by decreasing log evidence (every candidate alone)."""
+        if not self.steps:
+            return ()
+        return tuple(sorted(self.steps[0].trials, key=lambda f: -f.log_evidence))
+
+
+def prediction_distance(a: Fit, b: Fit) -> float:
+    """Mean squared difference per test mode of two fits' normalised residuals (frequency, damping,
+    shape, participation), i.e. of their predictions in units of the measurement uncertainty."""
+    ra, rb = a.residuals.raw, b.residuals.raw
+    both = ~(np.isnan(ra).any(axis=1) | np.isnan(rb).any(axis=1))
+    if not both.any():
+        return math.inf
+    d = ra[both] - rb[both]
+    # shape and participation residuals are magnitudes: their difference bounds the distance below
+    return float(np.sum(d**2) / max(both.sum(), 1))
+
+
+def score_test(engine: Engine, obs: Observations, current: Fit, cand: Candidate, *, modes: Sequence[int] | None = None) -> float:
+    """Rao's score statistic of adding ``cand`` to ``current``: ``(gᵀr)²/(gᵀg)`` with ``g`` the
+    change of the residuals for a small step of the candidate from its null value (one-sided for
+    effects that cannot be negative: a mass, a damper, a lossy region, a joint's compliance)."""
+    from .candidates import residuals as _residuals
+
+    r0 = current.residuals
+    if cand.type in ("stiffness", "mass", "bands"):
+        trials = [cand.null * 1.01]
+    elif cand.type == "spires":
+        trials = [g for g in cand.grid if abs(g - cand.null) <= 0.5 + 1e-9]
+    elif cand.type == "joint":
+        trials = [cand.upper]
+    elif cand.type == "damper":
+        trials = [cand.lower * 5.0]
+    else:
+        trials = [cand.lower]
+    best = 0.0
+    for value in trials:
+        pred = engine.predict(list(current.effects) + [(cand, value)], current.alpha, current.beta)
+        r1 = _residuals(obs, pred, modes=r0.modes, pairs=r0.pairs)
+        g = r1.vector - r0.vector
+        gg = float(g @ g)
+        gr = float(g @ r0.vector)
+        if gg <= 0:
+            continue
+        if cand.type in ("stiffness", "mass", "bands"):
+            best = max(best, gr * gr / gg)
+        elif gr < 0:  # one-sided: only a positive step is allowed, and it must lower the misfit
+            best = max(best, min(gr * gr / gg, -2.0 * gr))
+    return best
+
+
+def _misfit(fit: Fit) -> float:
+    return fit.chi2 / max(len(fit.residuals.modes), 1)
+
+
+def _start(c: Candidate) -> float:
+    if c.scale == "grid":
+        return c.grid[0]
+    if c.type == "joint":
+        return math.sqrt(c.lower * c.upper)
+    return c.null if 0 < c.null < math.inf else math.sqrt(c.lower * c.upper)
+
+
+def _compatible(c: Candidate, chosen: Sequence[Candidate]) -> bool:
+    for d in chosen:
+        if d.name == c.name:
+            return False
+        if c.type == d.type and c.type in ("bands", "spires") and c.target == d.target:
+            return False
+    return True
+
+
+def select_effects(
+    engine: Engine,
+    obs: Observations,
+    candidates: Sequence[Candidate],
+    *,
+    settings: SelectionSettings | None = None,
+    modes: Sequence[int] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> Selection:
+    """Stepwise selection of effects by evidence (see the module notes)."""
+    settings = settings or SelectionSettings()
+    t0 = time.perf_counter()
+    say = progress or (lambda msg: None)
+    null = fit_effects(engine, obs, [], modes=modes)
+    threshold = settings.threshold(len(candidates))
+    current = null
+    chosen: list[Candidate] = []
+    steps: list[Step] = []
+    first_rank: list[str] = []
+    for step in range(settings.max_effects):
+        trials = []
+        pool = [c for c in candidates if _compatible(c, chosen)]
+        if step > 0 and settings.screen > 0:
+            scores = {c.name: score_test(engine, obs, current, c, modes=modes) for c in pool}
+            n_keep = max(settings.screen // step, 2)
+            keep = set(sorted(scores, key=lambda n: -scores[n])[:n_keep]) | set(first_rank[:n_keep])
+            pool = [c for c in pool if c.name in keep]
+        for c in pool:
+            start = [v for _, v in current.effects] + [_start(c)]
+            try:
+                f = fit_effects(engine, obs, chosen + [c], start=start, search=[len(chosen)], alpha=current.alpha, beta=current.beta,
+                                modes=modes, grid_points=settings.grid_points)
+            except Exception as err:  # a candidate whose model cannot be solved is left out, said
+                say(f"candidate {c.name} left out: {err}")
+                continue
+            trials.append(f)
+        if not trials:
+            break
+        gains = np.array([f.log_evidence - current.log_evidence for f in trials])
+        if step == 0:
+            first_rank = [trials[k].names[-1] for k in np.argsort(-gains)]
+        admissible = [k for k, f in enumerate(trials) if not f.at_bound[-1]]
+        order = sorted(admissible, key=lambda k: -gains[k])
+        if not order:
+            steps.append(Step(current, tuple(trials), int(np.argmax(gains)), float(gains.max()), False, "every candidate's fit ends on its prior's bound"))
+            break
+        best = order[0]
+        accepted = bool(gains[best] >= threshold)
+        reason = f"log-evidence gain {gains[best]:.1f} {'≥' if accepted else '<'} threshold {threshold:.1f}"
+        twins = []
+        for k in order[1:]:
+            if gains[best] - gains[k] > settings.margin:
+                break
+            d = prediction_distance(trials[best], trials[k])
+            if d < settings.distinct:
+                twins.append((k, float(gains[best] - gains[k]), d))
+        steps.append(Step(current, tuple(trials), best, float(gains[best]), accepted, reason, tuple(twins)))
+        say(f"step {step + 1}: best {trials[best].names[-1]} (gain {gains[best]:.1f}, threshold {threshold:.1f}){' accepted' if accepted else ''}")
+        if not accepted:
+            break
+        current = trials[best]
+        chosen = list(current.candidates)
+    m_null, m_final = _misfit(null), _misfit(current)
+    if m_final > settings.unexplained_misfit:
+        verdict = "unexplained"
+    elif chosen:
+        verdict = "explained"
+    else:
+        verdict = "no significant gap"
+    return Selection(null, tuple(steps), current, verdict, threshold, m_null, m_final, settings, time.perf_counter() - t0)

@@ -1,0 +1,158 @@
+"""From a test folder to observations: read, estimate FRFs, identify, select the modes.
+
+A test folder is what a lab hands over (``modalcorr simulate-test`` writes one): the time records
+(``time/*.uff`` or ``*.csv``), the geometry (``geometry.uff``) and ``setup.json`` (channels, the
+hammer DOFs, the processing the lab applied, the sensors and their masses). Nothing else is
+read: a simulated test's truth lies beside the folder and is never opened here.
+
+The identification is the toolkit's own, with one set of settings for every test (so that no
+knowledge of a particular test leaks into them): PolyMAX up to ``max_order`` over ``band_hz``,
+automatic pole selection, LSFD, then MLMM (``mlmm_iterations`` Levenberg–Marquardt steps, which
+is where the cost falls; its standard deviations come out at any stop). Modes the selection
+flags as low-confidence are left out of the diagnosis, and so is the weaker of two identified
+poles that describe one mode (frequencies within 1 %, MAC > 0.9: a split pole).
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from ema import DOF
+from ema.errors import InputError, ModalcorrWarning
+
+from .observations import NoiseModel, Observations, observations_from_model
+
+__all__ = ["TestFolder", "IdentifiedTest", "read_test_folder", "identify_test", "DEFAULT_BAND_HZ", "DEFAULT_SENSOR_MASS"]
+
+#: The band the diagnosis identifies and compares in, Hz (the lab's band of interest for Rollo:
+#: the paper's Table 1 modes lie below 30 Hz; the model's next modes above 44 Hz).
+DEFAULT_BAND_HZ = (0.0, 40.0)
+#: Sensor mass assumed when ``setup.json`` does not give one (PCB 356A15 tri-axial, 10.5 g).
+DEFAULT_SENSOR_MASS = 0.0105
+
+
+@dataclass(frozen=True, eq=False)
+class TestFolder:
+    """What a test folder holds: the FRF set (H1), the lab's setup, the geometry, the sensors."""
+
+    folder: Path
+    frf: Any
+    setup: dict
+    geometry: Any
+    sensors: tuple[tuple[str, float], ...]
+    rejected: tuple[Any, ...] = ()
+
+
+@dataclass(frozen=True, eq=False)
+class IdentifiedTest:
+    """The identification and the observations made from it."""
+
+    identification: Any
+    observations: Observations
+    excluded: tuple[tuple[float, str], ...]
+
+
+def read_test_folder(folder: str | Path, *, sensor_mass: float | None = None) -> TestFolder:
+    """Read a test folder and estimate its FRFs (H1) with the lab's processing settings.
+
+    ``sensor_mass`` (kg) applies to sensors whose mass ``setup.json`` does not state (default
+    :data:`DEFAULT_SENSOR_MASS`).
+    """
+    from ema.io.csv import read_time_csv
+    from ema.io.uff import read_geometry, read_time
+    from ema.signal.estimate import estimate_frf
+
+    folder = Path(folder)
+    setup_path = folder / "setup.json"
+    if not setup_path.is_file():
+        raise InputError("not a test folder: no setup.json", file=str(folder))
+    try:
+        setup = json.loads(setup_path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as err:
+        raise InputError(f"setup.json is not valid JSON: {err}", file=str(setup_path)) from err
+    files = setup.get("files")
+    if not isinstance(files, list) or not files:
+        raise InputError("setup.json lists no time-record files", file=str(setup_path), field="files")
+    paths = [folder / f for f in files]
+    for p in paths:
+        if not p.is_file():
+            raise InputError("a time-record file listed in setup.json is missing", file=str(p))
+
+    def hits():
+        for p in paths:
+            if p.suffix.lower() == ".csv":
+                yield read_time_csv(p)
+            else:
+                yield from read_time(p)
+
+    proc = setup.get("processing", {})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ModalcorrWarning)
+        est = estimate_frf(hits(), force_window=proc.get("force_window_s"), exp_window=proc.get("exp_window_s"))
+    geometry = read_geometry(folder / "geometry.uff") if (folder / "geometry.uff").is_file() else None
+    default_mass = DEFAULT_SENSOR_MASS if sensor_mass is None else float(sensor_mass)
+    sensors = []
+    for k, s in enumerate(setup.get("sensors", [])):
+        if "point" not in s:
+            raise InputError("a sensor has no point", file=str(setup_path), record=f"sensors[{k}]", field="point")
+        sensors.append((str(s["point"]), float(s.get("mass_kg", default_mass))))
+    return TestFolder(folder, est.frf, setup, geometry, tuple(sensors), tuple(est.rejected))
+
+
+def identify_test(
+    frf: Any,
+    *,
+    band_hz: tuple[float, float] = DEFAULT_BAND_HZ,
+    max_order: int = 60,
+    mlmm_iterations: int = 5,
+    noise: NoiseModel | None = None,
+) -> IdentifiedTest:
+    """Identify the modes of an FRF set and turn them into :class:`Observations`."""
+    from ema.identify.lscf import estimate_poles
+    from ema.identify.lsfd import fit_shapes
+    from ema.identify.mlmm import refine_model
+    from ema.identify.selection import select_poles
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ModalcorrWarning)
+        st = estimate_poles(frf, max_order=max_order, band=band_hz)
+        sel = select_poles(st)
+        if sel.n_modes == 0:
+            raise InputError(f"no mode could be identified in {band_hz[0]:g}–{band_hz[1]:g} Hz: {sel.reason}", field="frf")
+        shapes = fit_shapes(frf, sel)
+        model = shapes.model
+        refinement = None
+        if mlmm_iterations > 0:
+            refinement = refine_model(frf, model, max_iterations=mlmm_iterations, tolerance=1e-6)
+            model = refinement.model
+    from ema.identify.pipeline import Identification
+
+    ident = Identification(st, sel, shapes, refinement, "mlmm" if refinement is not None else "polymax")
+    excluded: list[tuple[float, str]] = []
+    drop: set[int] = set()
+    for i in range(model.n_modes):
+        j = int(np.argmin(np.abs(sel.poles - model.poles[i])))
+        if sel.low_confidence[j]:
+            drop.add(i)
+            excluded.append((float(model.frequency[i]), "low confidence: " + "; ".join(sel.reasons[j])))
+    # split poles: two identified poles describing one mode
+    f = model.frequency
+    u = model.shapes / np.linalg.norm(model.shapes, axis=0)[None, :]
+    mac = np.abs(u.conj().T @ u) ** 2
+    fstd = model.frequency_std if model.frequency_std is not None else np.zeros(f.size)
+    for i in range(f.size):
+        for j in range(i + 1, f.size):
+            if i in drop or j in drop:
+                continue
+            if abs(f[i] - f[j]) / max(f[i], f[j]) < 0.01 and mac[i, j] > 0.9:
+                weaker = i if fstd[i] > fstd[j] else j
+                drop.add(weaker)
+                excluded.append((float(f[weaker]), f"split pole: same mode as {f[j if weaker == i else i]:.4g} Hz (MAC {mac[i, j]:.2f})"))
+    obs = observations_from_model(model, frf=frf, noise=noise, band_hz=band_hz, exclude=sorted(drop))
+    return IdentifiedTest(ident, obs, tuple(sorted(excluded)))
