@@ -84,13 +84,15 @@ def collect(n: int, seed: int, work: Path) -> list[dict]:
                 mac = min(abs(np.vdot(v, u)) ** 2 / vv, 1.0)
                 c_raw = np.vdot(v, obs.raw_shapes[:, i]) / vv
                 l_t = obs.participation[:, i]
-                lerr = float(np.linalg.norm(l_t - pred.outputs[:, j] / c_raw) / np.linalg.norm(l_t))
+                lhat = pred.outputs[:, j] / c_raw
+                lerr = float(np.linalg.norm(l_t - lhat) / np.linalg.norm(l_t))
+                gains = np.log(np.abs(l_t) / np.abs(lhat)).tolist()
                 rows.append({
                     "case": k, "paired": True, "f": float(obs.frequency[i]), "N": float(N[i]), "w": float(obs.window_damping[i]), "zeta": float(obs.damping[i]),
                     "ef": float((pred.frequency[j] - obs.frequency[i]) / obs.frequency[i]), "sf": float(obs.frequency_std[i] / obs.frequency[i]),
                     "ez": float((pred.damping[j] - obs.damping[i]) / obs.damping[i]), "sz": float(obs.damping_std[i] / obs.damping[i]),
                     "es": math.sqrt(1.0 - mac), "ns": float(obs.shape_noise[i]),
-                    "el": lerr, "nl": float(obs.participation_noise[i]),
+                    "el": lerr, "nl": float(obs.participation_noise[i]), "gains": gains, "lrel": (np.abs(l_t) / np.linalg.norm(l_t)).tolist(),
                 })
             print(f"case {k}: {obs.n_modes} modes, {sum(1 for r in rows if r['case'] == k and not r['paired'])} unpaired", flush=True)
     return rows
@@ -146,6 +148,22 @@ def main(argv: list[str] | None = None) -> int:
     cases = np.array([r["case"] for r in P])
     per_case = [float(np.mean(m[cases == c].sum(axis=1))) for c in np.unique(cases)]
     per_kind = np.mean(m, axis=0)
+    kinds = ("frequency", "damping", "shape", "participation")
+    per_case_kind = np.array([[float(np.mean(m[cases == c, j])) for j in range(4)] for c in np.unique(cases)])
+    out["true_model_misfit_per_kind"] = {k: {"median": float(np.median(per_case_kind[:, j])), "max": float(per_case_kind[:, j].max())} for j, k in enumerate(kinds)}
+    print("true model per kind per case: " + "; ".join(f"{k} median {np.median(per_case_kind[:, j]):.2f} max {per_case_kind[:, j].max():.2f}" for j, k in enumerate(kinds)))
+    # channel consistency: per case and sensor, the weighted median log gain over the modes
+    stats = []
+    for c in np.unique(cases):
+        rows_c = [r for r in P if r["case"] == c]
+        G = np.array([r["gains"] for r in rows_c])
+        W = np.array([r["lrel"] for r in rows_c])
+        for k in range(G.shape[1]):
+            keep = W[:, k] > 0.2
+            if keep.sum() >= 3:
+                stats.append(abs(float(np.median(G[keep, k]))))
+    out["channel_gain_abs_log_median"] = {"median": float(np.median(stats)), "q95": float(np.quantile(stats, 0.95)), "max": float(np.max(stats))}
+    print("channel |log gain| (median over modes with a participation share > 0.2): median %.3f q95 %.3f max %.3f" % (np.median(stats), np.quantile(stats, 0.95), np.max(stats)))
     out["true_model_misfit_per_mode"] = {"median": float(np.median(per_case)), "q90": float(np.quantile(per_case, 0.9)), "max": float(np.max(per_case)), "per_kind": per_kind.tolist()}
     print("true model: misfit per mode by case: median %.2f q90 %.2f max %.2f (expected 5.6 for t4); per kind %s" % (np.median(per_case), np.quantile(per_case, 0.9), np.max(per_case), np.round(per_kind, 2)))
     out["n_cases"] = args.n

@@ -80,8 +80,10 @@ EFFECT_TYPES: tuple[str, ...] = ("stiffness", "mass", "joint", "spires", "added_
 #: Translational stiffness of a flexible joint candidate (N/m): rigid for this structure (it moves
 #: no frequency of the band by more than 2e-5), so that the candidate has one parameter.
 JOINT_TRANSLATIONAL = 1.0e8
-#: The reference rotational stiffness (N·m/rad) at which a joint variant's modes are solved.
+#: The reference rotational stiffness (N·m/rad) at which a joint variant's modes are solved, and
+#: the soft one whose exact modes are added to its Ritz spaces.
 _JOINT_REFERENCE = 3.0e3
+_JOINT_SOFT = 100.0
 #: Rayleigh nuisance parameters: scales and prior upper bounds (rad/s; s/rad).
 _ALPHA_SCALE, _ALPHA_MAX = 1.0, 30.0
 _BETA_SCALE, _BETA_MAX = 1.0e-3, 5.0e-3
@@ -443,6 +445,8 @@ class Engine:
         self.prepared = self._store["model"]
         self._selections: dict[Any, Any] = {}
         self._undamped: dict[Any, Undamped] = {}
+        self._local: dict[Any, Space] = {}
+        self._extra: dict[Any, list] = {}
         self.n_evaluations = 0
 
     # ---------------------------------------------------------------- variants
@@ -463,19 +467,53 @@ class Engine:
             else:  # pragma: no cover - keys are made here
                 raise InputError(f"unknown variant {item!r}", field="key")
         variant = build_variant(model, key, defaults=defaults, count=self.count)
+        # a flexible joint changes the modes a lot over its range: its variant's spaces also hold
+        # the exact modes near the soft end (a two-point Ritz basis)
+        extra = []
+        for item in key:
+            if item[0] == "joint":
+                w2, phi = exact_modes(variant, {"K": {f"{CANDIDATE_PREFIX}joint:{item[1]}:r": _JOINT_SOFT}}, count=self.count)
+                extra.append(phi)
         self._store["variants"][key] = variant
+        self._store.setdefault("extra", {})[key] = extra
         return variant
 
     def space(self, vkey: tuple, directions: Sequence[Direction]) -> Space:
         vkey = tuple(sorted(vkey))
         dkey = (vkey, tuple(sorted((d.matrix, d.parts) for d in directions)))
+        local = self._local.get(dkey)
+        if local is not None:
+            return local
         hit = self._store["spaces"].get(dkey)
         if hit is not None:
             return hit
         variant = self.variant(vkey)
-        space = build_space(variant, directions, band_hz=max(1.15 * self.band_hz[1], 1.0))
+        space = build_space(variant, directions, band_hz=max(1.15 * self.band_hz[1], 1.0), extra=self._store.get("extra", {}).get(vkey, ()))
         self._store["spaces"][dkey] = space
         return space
+
+    def enrich(self, effects: Sequence[tuple[Candidate, float]], *, tolerance: float = 2e-5) -> float:
+        """Check the Ritz model of ``effects`` against the sparse eigen-solution; if the band's
+        frequencies differ by more than ``tolerance`` (relative), add the exact modes at these
+        values to the state's Ritz space — for this engine only, so that a diagnosis never
+        depends on what another diagnosis fitted — and return the error before enrichment."""
+        err = self.exact_check(effects)
+        if err <= tolerance:
+            return err
+        space = self.state_space(effects)
+        mult, _ = self.multipliers(space, effects)
+        _, phi = exact_modes(space.variant, mult, count=self.count)
+        cands = [c for c, _ in effects]
+        dirs: list[Direction] = []
+        for c in cands:
+            if c.type != "spires":
+                dirs += self.directions(c)
+        dkey = (space.variant.key, tuple(sorted((d.matrix, d.parts) for d in dirs)))
+        extra = list(self._store.get("extra", {}).get(space.variant.key, ())) + list(self._extra.get(dkey, [])) + [phi]
+        self._extra[dkey] = extra[len(self._store.get("extra", {}).get(space.variant.key, ())):]
+        self._local[dkey] = build_space(space.variant, dirs, band_hz=max(1.15 * self.band_hz[1], 1.0), extra=extra)
+        self._undamped.clear()
+        return err
 
     def _selection(self, variant: Variant, which: str) -> Any:
         key = (variant.key, which)

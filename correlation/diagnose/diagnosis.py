@@ -190,7 +190,7 @@ class Diagnosis:
             "notes": list(self.notes),
             "rayleigh": {"before": {"alpha": sel.null.alpha, "beta": sel.null.beta}, "after": {"alpha": sel.final.alpha, "beta": sel.final.beta}},
             "evidence": {"threshold": sel.threshold, "misfit_per_mode_null": sel.misfit_null, "misfit_per_mode_final": sel.misfit_final,
-                         "unexplained_misfit": sel.settings.unexplained_misfit, "steps": [
+                         "unexplained_misfit": sel.settings.unexplained_misfit, "fit_check": _jsonable(dict(sel.fit_check)), "steps": [
                              {"step": k + 1, "best": st.chosen.names[-1], "gain": st.gain, "accepted": st.accepted, "reason": st.reason} for k, st in enumerate(sel.steps)]},
             "identification": _jsonable(dict(self.identification)),
             "timings_s": dict(self.timings),
@@ -294,7 +294,7 @@ def _held_out(engine: Engine, obs: Observations, sel: Selection, settings: Selec
     }
 
 
-def _unexplained_report(obs: Observations, fit: Fit) -> dict[str, Any]:
+def _unexplained_report(obs: Observations, fit: Fit, gof: Mapping[str, Any]) -> dict[str, Any]:
     raw = fit.residuals.raw
     vec = fit.residuals.vector.reshape(-1, 4)
     per_kind = {k: float(np.sum(vec[:, j] ** 2) / max(vec.shape[0], 1)) for j, k in enumerate(("frequency", "damping", "shape", "participation"))}
@@ -304,7 +304,8 @@ def _unexplained_report(obs: Observations, fit: Fit) -> dict[str, Any]:
         i = fit.residuals.modes[a]
         modes.append({"test_mode": int(obs.modes[i]) + 1, "frequency_hz": float(obs.frequency[i]), "misfit": float(np.sum(vec[a] ** 2)),
                       "z": [None if not np.isfinite(x) else float(x) for x in raw[a]]})
-    return {"misfit_per_kind": per_kind, "worst_modes": modes}
+    return {"why": list(gof.get("failed", [])), "misfit_per_kind": per_kind, "worst_modes": modes,
+            "sensors": [g for g in gof.get("sensors", []) if g.get("log_gain") is not None]}
 
 
 def diagnose(
@@ -423,7 +424,7 @@ def diagnose(
                           "delta_log_evidence": float(dlogz), "distance": float(dist)})
     if twins:
         notes.append("some candidates cannot be told apart with these data: " + "; ".join(f"{t['chosen']} ~ {t['alternative']}" for t in twins))
-    unexplained = _unexplained_report(obs, sel.final) if verdict == "unexplained" else {}
+    unexplained = _unexplained_report(obs, sel.final, sel.fit_check) if verdict == "unexplained" else {}
     timings["total_s"] = time.perf_counter() - t0
     return Diagnosis(verdict, where, sel, tuple(before), tuple(after), gap, tuple(notes), obs, tuple(twins), unexplained, timings, dict(identification or {}))
 
@@ -435,7 +436,7 @@ def diagnose_folder(
     model_path: str | Path | None = None,
     band_hz: tuple[float, float] | None = None,
     max_order: int = 60,
-    mlmm_iterations: int = 5,
+    mlmm_iterations: int = 0,
     sensor_mass: float | None = None,
     noise: NoiseModel | None = None,
     settings: SelectionSettings | None = None,
@@ -464,7 +465,7 @@ def diagnose_folder(
     t = time.perf_counter()
     ident = identify_test(tf.frf, band_hz=(0.0, band_hz[1]), max_order=max_order, mlmm_iterations=mlmm_iterations, noise=noise)
     t_ident = time.perf_counter() - t
-    model_ident = ident.identification.model
+    model_ident = ident.model
     excluded_idx = [i for i in range(model_ident.n_modes) if i not in set(int(m) for m in ident.observations.modes)]
     info = {
         "folder": str(Path(folder)),

@@ -18,6 +18,8 @@ model and the test data only (no candidate is fitted here).
   shown beside it (the expanded residual smears over the regions its basis modes share).
 - **Bands**: the relative error between the measured FRFs and the FRFs the nominal model
   synthesises (same exponential window), per frequency band and per sensor.
+- **Sensors**: the median over the modes of each sensor's participation ratio test/model (its
+  modal scaling): a sensor's calibration error is one ratio in every mode.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ import numpy as np
 from .candidates import Candidate, Engine, Fit, residuals
 from .observations import Observations
 
-__all__ = ["Localization", "localize", "mode_table", "frf_errors", "DEFAULT_BANDS_HZ"]
+__all__ = ["Localization", "localize", "mode_table", "frf_errors", "channel_gains", "DEFAULT_BANDS_HZ"]
 
 #: Frequency bands of the FRF comparison (Hz): suspension and first leg modes, the bending and
 #: torsion cluster, axial and higher bending, and the dense cluster above 20 Hz.
@@ -46,9 +48,10 @@ class Localization:
     regions: tuple[dict, ...]
     dofs: tuple[dict, ...]
     bands: tuple[dict, ...]
+    sensors: tuple[dict, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
-        return {"modes": list(self.modes), "regions": list(self.regions), "dofs": list(self.dofs), "bands": list(self.bands)}
+        return {"modes": list(self.modes), "regions": list(self.regions), "dofs": list(self.dofs), "bands": list(self.bands), "sensors": list(self.sensors)}
 
 
 def _mpc(v: np.ndarray) -> float:
@@ -89,6 +92,32 @@ def mode_table(obs: Observations, fit: Fit) -> list[dict]:
             })
         rows.append(row)
     return rows
+
+
+def channel_gains(obs: Observations, fit: Fit, *, share: float = 0.2, min_modes: int = 3) -> list[dict]:
+    """Per sensor, the median over the paired modes of ``log |l_test| / |l_model|`` (the
+    participation factors, i.e. the modal scaling the sensor sees), over the modes in which the
+    sensor holds at least ``share`` of the participation vector's norm: a calibration error of a
+    sensor is the same ratio in every mode, which no change of the structure produces."""
+    if obs.participation is None:
+        return []
+    pred, res = fit.prediction, fit.residuals
+    logs: list[list[float]] = [[] for _ in obs.references]
+    for i, j in res.pairs.items():
+        v = pred.shapes[:, j]
+        c_raw = np.vdot(v, obs.raw_shapes[:, i]) / float(np.real(np.vdot(v, v)))
+        l_t = obs.participation[:, i]
+        l_hat = pred.outputs[:, j] / c_raw
+        norm = float(np.linalg.norm(l_t))
+        for k in range(l_t.size):
+            if abs(l_t[k]) >= share * norm and abs(l_hat[k]) > 0:
+                logs[k].append(float(np.log(abs(l_t[k]) / abs(l_hat[k]))))
+    out = []
+    for k, d in enumerate(obs.references):
+        vals = logs[k]
+        out.append({"sensor": str(d), "n_modes": len(vals), "log_gain": float(np.median(vals)) if len(vals) >= min_modes else None,
+                    "gain": float(np.exp(np.median(vals))) if len(vals) >= min_modes else None})
+    return out
 
 
 def frf_errors(engine: Engine, fit: Fit, frf: Any, *, bands: Sequence[tuple[float, float]] = DEFAULT_BANDS_HZ, band_hz: tuple[float, float] | None = None) -> dict[str, Any]:
@@ -230,4 +259,5 @@ def localize(engine: Engine, obs: Observations, null: Fit, candidates: Sequence[
         for b in bands:
             b.pop("sensors")
         bands.append({"band_hz": list(engine.band_hz), "error": err["overall"], "per_sensor": err["sensors"]})
-    return Localization(tuple(ranked_modes), tuple(regions), tuple(dofs), tuple(bands))
+    sensors = channel_gains(obs, null)
+    return Localization(tuple(ranked_modes), tuple(regions), tuple(dofs), tuple(bands), tuple(sensors))

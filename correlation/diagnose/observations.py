@@ -66,26 +66,27 @@ class NoiseModel:
         than any pairing costs, so that a model never gains by losing a pair (test modes the
         nominal model cannot pair at all are left out of the diagnosis beforehand).
 
-    The floors' defaults are the maximum-likelihood values on 12 null campaigns of calibration
-    seed 9001 (``benchmarks/calibrate_noise.py``; disjoint from the blind suite's seeds).
+    The floors' defaults are the maximum-likelihood values on 32 calibration campaigns (null,
+    single- and two-effect cases of calibration seed 9001, disjoint from the blind suite's seeds)
+    compared with their true models (``benchmarks/calibrate_noise.py``).
     """
 
-    frequency: float = 6.6e-5
-    frequency_overlap: float = 3.3e-4
-    frequency_window: float = 2.4
+    frequency: float = 0.0
+    frequency_overlap: float = 2.2e-4
+    frequency_window: float = 0.63
     frequency_damping: float = 0.0
-    damping: float = 2.5e-3
-    damping_overlap: float = 7.7e-3
-    damping_window: float = 5.0
-    damping_damping: float = 0.0
+    damping: float = 0.0
+    damping_overlap: float = 5.2e-3
+    damping_window: float = 1.41
+    damping_damping: float = 0.0148
     damping_abs: float = 1.0e-4
-    shape: float = 5.2e-3
-    shape_overlap: float = 0.062
-    shape_window: float = 1.17
+    shape: float = 0.0
+    shape_overlap: float = 0.0486
+    shape_window: float = 0.647
     shape_damping: float = 0.0
-    participation: float = 6.5e-3
-    participation_overlap: float = 0.044
-    participation_window: float = 0.56
+    participation: float = 0.0
+    participation_overlap: float = 0.0304
+    participation_window: float = 0.177
     participation_damping: float = 0.0
     nu: float = 4.0
     unpaired: float = 1000.0

@@ -43,7 +43,7 @@ import numpy as np
 from .candidates import Candidate, Engine, Fit, fit_effects
 from .observations import Observations
 
-__all__ = ["SelectionSettings", "Step", "Selection", "select_effects", "prediction_distance", "score_test"]
+__all__ = ["SelectionSettings", "Step", "Selection", "select_effects", "prediction_distance", "score_test", "goodness_of_fit"]
 
 
 @dataclass(frozen=True)
@@ -56,8 +56,14 @@ class SelectionSettings:
         Posterior odds an added effect must reach (with a prior shared among the candidates).
     max_effects
         Largest number of effects selected.
-    unexplained_misfit
-        Robust misfit per test mode above which the remaining gap is unexplained.
+    unexplained_misfit, unexplained_kind, unexplained_gain
+        The final model's goodness of fit: the gap is unexplained if its robust misfit per test
+        mode exceeds ``unexplained_misfit``, or that of one kind (frequency, damping, shape,
+        participation) exceeds its entry of ``unexplained_kind``, or a sensor's median
+        participation ratio test/model is off by more than ``unexplained_gain`` in log (a
+        calibration error, :func:`~correlation.diagnose.localize.channel_gains`). Defaults: 1.15–1.25 ×
+        the largest value of the true models of 32 calibration campaigns
+        (``benchmarks/calibrate_noise.py``: 13.2; 2.43, 3.65, 3.07, 5.46; 0.031).
     margin
         Log-evidence margin within which an alternative may be indistinguishable.
     distinct
@@ -65,6 +71,9 @@ class SelectionSettings:
         fitted candidates are indistinguishable.
     grid_points
         Grid points of a new effect's parameter search.
+    refine
+        How many of each step's best trials are checked against the sparse eigen-solution (and
+        re-fitted in an enriched Ritz space when it is off by more than 2e-5).
     screen
         At step k ≥ 2, only the candidates with the ``screen/(k−1)`` (at least 2) largest
         score-test statistics at the current model (Rao's score test: the misfit reduction a
@@ -74,11 +83,14 @@ class SelectionSettings:
 
     odds: float = 20.0
     max_effects: int = 3
-    unexplained_misfit: float = 4.0
+    unexplained_misfit: float = 15.0
+    unexplained_kind: tuple[float, float, float, float] = (3.0, 4.5, 3.8, 6.8)
+    unexplained_gain: float = 0.05
     margin: float = 6.0
     distinct: float = 1.0
     grid_points: int = 9
     screen: int = 6
+    refine: int = 3
 
     def threshold(self, n_candidates: int) -> float:
         return math.log(max(n_candidates, 1)) + math.log(self.odds)
@@ -136,6 +148,7 @@ class Selection:
     misfit_final: float
     settings: SelectionSettings = field(default_factory=SelectionSettings)
     elapsed_s: float = 0.0
+    fit_check: dict = field(default_factory=dict)
 
     @property
     def selected(self) -> tuple[tuple[Candidate, float], ...]:
@@ -254,6 +267,18 @@ def select_effects(
         if not trials:
             break
         gains = np.array([f.log_evidence - current.log_evidence for f in trials])
+        # the best few are checked against the sparse eigen-solution and, where the Ritz model
+        # is off, re-fitted in a space enriched with the exact modes (until it is not)
+        for k in list(np.argsort(-gains)[: settings.refine]):
+            for _ in range(2):
+                f = trials[k]
+                err = engine.enrich(list(f.effects))
+                if err <= 2e-5:
+                    break
+                f2 = fit_effects(engine, obs, list(f.candidates), start=[v for _, v in f.effects], alpha=f.alpha, beta=f.beta, modes=modes,
+                                 schedule=(4.0, 1.0))
+                trials[k] = f2
+            gains[k] = trials[k].log_evidence - current.log_evidence
         if step == 0:
             first_rank = [trials[k].names[-1] for k in np.argsort(-gains)]
         admissible = [k for k, f in enumerate(trials) if not f.at_bound[-1]]
@@ -278,10 +303,32 @@ def select_effects(
         current = trials[best]
         chosen = list(current.candidates)
     m_null, m_final = _misfit(null), _misfit(current)
-    if m_final > settings.unexplained_misfit:
+    gof = goodness_of_fit(obs, current, settings)
+    if gof["failed"]:
         verdict = "unexplained"
     elif chosen:
         verdict = "explained"
     else:
         verdict = "no significant gap"
-    return Selection(null, tuple(steps), current, verdict, threshold, m_null, m_final, settings, time.perf_counter() - t0)
+    return Selection(null, tuple(steps), current, verdict, threshold, m_null, m_final, settings, time.perf_counter() - t0, gof)
+
+
+def goodness_of_fit(obs: Observations, fit: Fit, settings: SelectionSettings) -> dict[str, Any]:
+    """The final model's fit against the calibrated thresholds (see :class:`SelectionSettings`)."""
+    from .localize import channel_gains
+
+    vec = fit.residuals.vector.reshape(-1, 4)
+    n = max(vec.shape[0], 1)
+    per_kind = [float(np.sum(vec[:, j] ** 2) / n) for j in range(4)]
+    total = float(np.sum(vec**2) / n)
+    gains = channel_gains(obs, fit)
+    failed = []
+    if total > settings.unexplained_misfit:
+        failed.append(f"misfit per mode {total:.2f} > {settings.unexplained_misfit:g}")
+    for name, value, limit in zip(("frequency", "damping", "shape", "participation"), per_kind, settings.unexplained_kind):
+        if value > limit:
+            failed.append(f"{name} misfit per mode {value:.2f} > {limit:g}")
+    for g in gains:
+        if g["log_gain"] is not None and abs(g["log_gain"]) > settings.unexplained_gain:
+            failed.append(f"sensor {g['sensor']} sees the modes scaled by {g['gain']:.3f} (|log| > {settings.unexplained_gain:g}): a calibration error?")
+    return {"misfit_per_mode": total, "misfit_per_kind": dict(zip(("frequency", "damping", "shape", "participation"), per_kind)), "sensors": gains, "failed": failed}

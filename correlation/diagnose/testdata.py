@@ -6,18 +6,21 @@ hammer DOFs, the processing the lab applied, the sensors and their masses). Noth
 read: a simulated test's truth lies beside the folder and is never opened here.
 
 The identification is the toolkit's own, with one set of settings for every test (so that no
-knowledge of a particular test leaks into them): PolyMAX up to ``max_order`` over ``band_hz``,
-automatic pole selection, LSFD, then MLMM (``mlmm_iterations`` Levenberg–Marquardt steps, which
-is where the cost falls; its standard deviations come out at any stop). Modes the selection
-flags as low-confidence are left out of the diagnosis, and so is the weaker of two identified
-poles that describe one mode (frequencies within 1 %, MAC > 0.9: a split pole).
+knowledge of a particular test leaks into them): PolyMAX up to ``max_order`` (60) over
+``band_hz``, automatic pole selection, LSFD; the frequency and damping uncertainties are MLMM's
+(the maximum-likelihood covariance, :func:`ema.identify.mlmm.pole_uncertainty`) evaluated at the
+PolyMAX/LSFD estimate. MLMM's refinement itself is off by default (``mlmm_iterations=0``): on
+the blind campaigns (2 hits per DOF, 512 Hz) it lowers its cost while moving the poles away from
+the truth (median |Δf| 0.005 % → 0.13 % on calibration cases; see docs/diagnosis.md). Modes the
+selection flags as low-confidence are left out of the diagnosis, and so is the weaker of two
+identified poles that describe one mode (frequencies within 1 %, MAC > 0.9: a split pole).
 """
 
 from __future__ import annotations
 
 import json
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -51,9 +54,11 @@ class TestFolder:
 
 @dataclass(frozen=True, eq=False)
 class IdentifiedTest:
-    """The identification and the observations made from it."""
+    """The identification, the modal model the diagnosis uses (with its uncertainties) and the
+    observations made from it."""
 
     identification: Any
+    model: Any
     observations: Observations
     excluded: tuple[tuple[float, str], ...]
 
@@ -110,13 +115,13 @@ def identify_test(
     *,
     band_hz: tuple[float, float] = DEFAULT_BAND_HZ,
     max_order: int = 60,
-    mlmm_iterations: int = 5,
+    mlmm_iterations: int = 0,
     noise: NoiseModel | None = None,
 ) -> IdentifiedTest:
     """Identify the modes of an FRF set and turn them into :class:`Observations`."""
     from ema.identify.lscf import estimate_poles
     from ema.identify.lsfd import fit_shapes
-    from ema.identify.mlmm import refine_model
+    from ema.identify.mlmm import pole_uncertainty, refine_model
     from ema.identify.selection import select_poles
 
     with warnings.catch_warnings():
@@ -131,6 +136,10 @@ def identify_test(
         if mlmm_iterations > 0:
             refinement = refine_model(frf, model, max_iterations=mlmm_iterations, tolerance=1e-6)
             model = refinement.model
+        else:
+            # PolyMAX poles and LSFD shapes, with the uncertainty MLMM's likelihood gives them
+            f_std, z_std = pole_uncertainty(frf, model)
+            model = replace(model, frequency_std=f_std, damping_std=z_std)
     from ema.identify.pipeline import Identification
 
     ident = Identification(st, sel, shapes, refinement, "mlmm" if refinement is not None else "polymax")
@@ -155,4 +164,4 @@ def identify_test(
                 drop.add(weaker)
                 excluded.append((float(f[weaker]), f"split pole: same mode as {f[j if weaker == i else i]:.4g} Hz (MAC {mac[i, j]:.2f})"))
     obs = observations_from_model(model, frf=frf, noise=noise, band_hz=band_hz, exclude=sorted(drop))
-    return IdentifiedTest(ident, obs, tuple(sorted(excluded)))
+    return IdentifiedTest(ident, model, obs, tuple(sorted(excluded)))

@@ -44,7 +44,7 @@ from ..modal import ModalModel
 from ._common import ReferenceAxis, band_of, band_weights, orient, serial_blas, variance_floor
 from .lsfd import _check_dofs, _drop_dc, evaluate, fit_quality, fit_shapes_fixed, laplace
 
-__all__ = ["Refinement", "refine_model"]
+__all__ = ["Refinement", "refine_model", "pole_uncertainty"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -297,6 +297,67 @@ def _refine_model(
             "n_equations": 2 * H.size,
         },
     )
+
+
+def pole_uncertainty(
+    frf: FRF,
+    model: ModalModel,
+    *,
+    band: tuple[float, float] | None = None,
+    weighting: Literal["auto", "coherence", "none"] | Any = "auto",
+    reference: ReferenceAxis = "auto",
+    chunk_size: int = 32,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The standard deviations of natural frequency (Hz) and damping ratio that MLMM reports,
+    evaluated at ``model`` itself (no refinement step): the pole block of ``s² (JᵀJ)⁻¹`` of the
+    maximum-likelihood cost, with the shapes and residual terms re-fitted at the model's poles
+    and participation factors, ``s²`` the cost over the degrees of freedom.
+
+    Use it to attach uncertainties to a PolyMAX + LSFD model that one prefers not to move.
+    """
+    with serial_blas():
+        if model.n_modes == 0:
+            raise NumericalError("the model has no modes")
+        if band is None and "band_hz" in model.metadata:
+            band = tuple(model.metadata["band_hz"])  # type: ignore[assignment]
+        if isinstance(weighting, str):
+            if weighting == "auto":
+                weighting = "coherence" if frf.coherence is not None else "none"
+            elif weighting not in ("coherence", "none"):
+                raise InputError(f"weighting must be 'auto', 'coherence', 'none' or an array; got {weighting!r}", field="weighting")
+        sub = _drop_dc(band_of(frf, band))
+        data = orient(sub, reference, band_weights(frf, sub, weighting))
+        _check_dofs(model, data.dofs, data.references)
+        rows = [model.dofs.index(d) for d in data.dofs]
+        cols = [model.references.index(r) for r in data.references]
+        H = data.H
+        n_d, m, n_f = H.shape
+        n = model.n_modes
+        s, q = laplace(sub)
+        use_lr = model.lower_residual is not None
+        use_ur = model.upper_residual is not None
+        lam = model.poles.copy()
+        part = model.participation[cols].copy()
+        if isinstance(weighting, str) and weighting == "coherence" and data.noise_ratio is not None:
+            LR_in = np.zeros((n_d, m)) if not use_lr else model.lower_residual[np.ix_(rows, cols)].real
+            UR_in = np.zeros((n_d, m)) if not use_ur else model.upper_residual[np.ix_(rows, cols)].real
+            H0 = evaluate(s, lam, model.shapes[rows], part, LR_in if use_lr else None, UR_in if use_ur else None, q)
+            var = variance_floor(data.noise_ratio * np.abs(H0) ** 2)
+            data = replace(data, weight=1.0 / np.sqrt(var) if np.all(var > 0) else None)
+        if data.weight is None:
+            w = np.full((n_d, m, n_f), 1.0 / float(np.sqrt(np.mean(np.abs(H) ** 2))))
+            weight_arg = None
+        else:
+            w = data.weight
+            weight_arg = w
+        psi, LR, UR = fit_shapes_fixed(H, s, lam, part, q, use_lr, use_ur, weight_arg)
+        Hm = evaluate(s, lam, psi, part, LR if use_lr else None, UR if use_ur else None, q)
+        cost = float(np.sum(np.abs(w * (H - Hm)) ** 2))
+        fixed = np.argmax(np.abs(part), axis=0)
+        S, _ = _reduced_normal_equations(H, w, s, q, lam, part, psi, LR, UR, use_lr, use_ur, fixed, chunk_size)
+        n_par = S.shape[0] + n_d * (2 * n + m * (int(use_lr) + int(use_ur)))
+        s2 = cost / max(2 * H.size - n_par, 1)
+        return _pole_std(S, s2, lam, n)
 
 
 # --------------------------------------------------------------------- helpers
