@@ -16,11 +16,13 @@ a :class:`BlindCase` drawn with its own random generator. Kinds, in proportions:
   * ``foreign_damper`` — a damper to ground at one foot (the library's dampers sit across the
     modules and at the suspension point).
 
-**Sizes, from noticeable to large.** A library effect's size is drawn as the *gap it opens* and
-converted to a parameter value by bisection on the reduced model: structural effects move the
-most-affected mode of the band by 0.5–5 % (log-uniform), damping effects raise the most-affected
+**Sizes, from noticeable to large.** An effect's size is drawn as the *gap it opens* and
+converted to a parameter value by bisection on a reduced model: structural effects move the
+most-affected mode above 1 Hz by 0.5–5 % (log-uniform), damping effects raise the most-affected
 mode's damping ratio by 30–200 % (log-uniform); spires change by ±½ or ±1 spire per end. The
-out-of-library effects have ranges of the same reach (:data:`OUT_OF_LIBRARY`).
+out-of-library effects are sized the same way on the generator's own hidden model (the top beam
+split in halves, a cable along each leg's coils, dampers to ground at the feet), except a
+sensor's calibration error (10–30 %).
 
 **Campaigns** (:func:`blind_campaign`), lighter than the default lab campaign where the physics
 allows: 512 Hz sampling instead of 4096 (the band ends at 40 Hz; the anti-alias filter sits at
@@ -67,10 +69,10 @@ KINDS: tuple[str, ...] = ("null", "single", "double", "out_of_library")
 _KIND_P = (0.2, 0.4, 0.2, 0.2)
 #: Out-of-library effects and their parameter ranges.
 OUT_OF_LIBRARY: Mapping[str, str] = {
-    "partial_stiffness": "stiffness of one half of the top beam × 0.35–0.7 or × 1.5–3",
+    "partial_stiffness": "the stiffness of one half of the top beam (the library has the whole beam)",
     "sensor_gain": "one accelerometer's gain × 0.7–0.9 or × 1.1–1.3",
-    "distributed_mass": "0.15–0.6 kg spread over the nodes of one leg's two coils",
-    "foreign_damper": "a damper (x, z) to ground at one foot, 5–40 N·s/m",
+    "distributed_mass": "a mass spread over the nodes of one leg's two coils (a cable)",
+    "foreign_damper": "a damper (x, z) to ground at one foot",
 }
 #: Gap ranges of a library effect's size: most-affected mode's |Δf|/f, and Δζ/ζ.
 STRUCTURAL_GAP = (0.005, 0.05)
@@ -214,18 +216,80 @@ def _draw_effect(rng: np.random.Generator, cands: Sequence[Any], engine: Any, al
     raise InputError("could not draw an effect of noticeable size", field="effects")  # pragma: no cover
 
 
-def _draw_ool(rng: np.random.Generator) -> dict[str, Any]:
+def _split_top_beam(nominal: Any) -> Any:
+    """The nominal model with the top beam's elements in two regions, its left and its right
+    half (the group ``top_beam`` holds both, so the library's top-beam effects act as before)."""
+    s = nominal.structure
+    beams = []
+    for b in s.beams:
+        if b.region == "top_beam":
+            x = 0.5 * sum(s.coords[s.index[n]][0] for n in b.nodes)
+            b = replace(b, region="ool_top_beam_left" if x > 0 else "ool_top_beam_right")
+        beams.append(b)
+    groups = dict(s.groups)
+    groups["top_beam"] = ("ool_top_beam_left", "ool_top_beam_right")
+    return replace(nominal, structure=replace(s, beams=tuple(beams), groups=groups))
+
+
+def _cable_masses(model: Any, side: str, region: str, total: float = 1.0) -> list[Any]:
+    from correlation.fe.assembly import LumpedMass
+
+    s = model.structure
+    nodes = sorted(set(s.region_nodes(f"spring_lower_{side}")) | set(s.region_nodes(f"spring_upper_{side}")))
+    return [LumpedMass(int(n), total / len(nodes), region=region, name=f"cable:{n}") for n in nodes]
+
+
+def _ool_engine() -> Any:
+    """The generator's hidden model for sizing out-of-library effects: the nominal with the top
+    beam split in halves, a 1 kg cable along each leg's coils and dampers to ground at the feet,
+    as candidates the diagnosis' library does not hold."""
+    hit = _GEN_CACHE.get("ool_engine")
+    if hit is not None:
+        return hit
+    from correlation.compare.geometry import map_dofs
+
+    from .candidates import CANDIDATE_PREFIX, Candidate, Engine
+
+    engine0, cands0, campaign = _generator_engine()
+    model = _split_top_beam(campaign.nominal)
+    masses = []
+    for side in ("left", "right"):
+        masses += _cable_masses(model, side, f"{CANDIDATE_PREFIX}added_mass:ool_cable_{side}")
+    model = model.with_elements(masses=masses)
+    hidden = {}
+    for side in ("left", "right"):
+        hidden[("partial_stiffness", side)] = Candidate("stiffness", f"ool_top_beam_{side}", 0.3, 3.0, "", 1.0)
+        hidden[("distributed_mass", side)] = Candidate("added_mass", f"ool_cable_{side}", 0.005, 2.0, "kg", 0.0)
+        hidden[("foreign_damper", side)] = Candidate("damper", f"ool_foot_{side}", 0.2, 200.0, "N·s/m", 0.0, points=(f"foot_{side}",), directions=(1, 3))
+    sensors = [(s.point, s.mass) for s in campaign.sensors]
+    test, outs = campaign.hammer_dofs, campaign.output_dofs
+    mapping = map_dofs(list(dict.fromkeys(list(test) + list(outs))), model)
+    engine = Engine(model, tuple(hidden.values()), sensors=sensors, mapping=mapping, test_dofs=test, sensor_dofs=outs, band_hz=(0.0, 40.0), cache=_GEN_CACHE.setdefault("ool_model", {}))
+    _GEN_CACHE["ool_engine"] = (engine, hidden)
+    return _GEN_CACHE["ool_engine"]
+
+
+def _draw_ool(rng: np.random.Generator, alpha: float, beta: float) -> dict[str, Any]:
+    """An out-of-library effect, its size drawn as the gap it opens (the same ranges as the
+    library's effects), except a sensor's calibration error (10–30 %)."""
     kind = str(rng.choice(sorted(OUT_OF_LIBRARY)))
     side = str(rng.choice(["left", "right"]))
-    if kind == "partial_stiffness":
-        scale = _log_uniform(rng, 0.35, 0.7) if rng.uniform() < 0.5 else _log_uniform(rng, 1.5, 3.0)
-        return {"type": kind, "side": side, "scale": scale, "where": f"top_beam ({side} half)"}
     if kind == "sensor_gain":
         gain = float(rng.uniform(0.7, 0.9)) if rng.uniform() < 0.5 else float(rng.uniform(1.1, 1.3))
         return {"type": kind, "sensor": int(rng.integers(3)), "gain": gain, "where": "sensor"}
-    if kind == "distributed_mass":
-        return {"type": kind, "side": side, "mass": _log_uniform(rng, 0.15, 0.6), "where": f"{side}_leg (coils)"}
-    return {"type": kind, "side": side, "value": _log_uniform(rng, 5.0, 40.0), "where": f"foot_{side}"}
+    engine, hidden = _ool_engine()
+    cand = hidden[(kind, side)]
+    for _ in range(100):
+        sign = (1 if rng.uniform() < 0.5 else -1) if kind == "partial_stiffness" else 1
+        target = _log_uniform(rng, *(DAMPING_GAP if kind == "foreign_damper" else STRUCTURAL_GAP))
+        value = _value_for_gap(engine, cand, target, sign, alpha, beta)
+        if value is not None:
+            break
+    else:  # pragma: no cover
+        raise InputError("could not draw an out-of-library effect of noticeable size", field="ool")
+    where = {"partial_stiffness": f"top_beam ({side} half)", "distributed_mass": f"{side}_leg (coils)", "foreign_damper": f"foot_{side}"}[kind]
+    key = {"partial_stiffness": "scale", "distributed_mass": "mass", "foreign_damper": "value"}[kind]
+    return {"type": kind, "side": side, key: float(value), "gap": float(target), "where": where}
 
 
 def draw_case(seed: int, index: int, kind: str | None = None) -> BlindCase:
@@ -254,7 +318,7 @@ def draw_case(seed: int, index: int, kind: str | None = None) -> BlindCase:
             second = _draw_effect(rng, cands, engine, alpha, beta, types=second_types, avoid=avoid)
         effects += [first, second]
     elif kind == "out_of_library":
-        ool = _draw_ool(rng)
+        ool = _draw_ool(rng, alpha, beta)
     return BlindCase(
         int(seed), int(index), kind, tuple(effects), ool, (alpha, beta),
         _log_uniform(rng, 0.02, 0.1), _log_uniform(rng, 0.003, 0.03), int(rng.integers(1, 2**31 - 1)),
@@ -282,28 +346,16 @@ def _candidate(name_type: str, target: str) -> Any:
 
 def _ool_model(nominal: Any, ool: Mapping[str, Any]) -> tuple[Any, list[Any]]:
     """The nominal model changed by an out-of-library effect, and effects to apply on top."""
-    from correlation.fe.assembly import Damper, LumpedMass
+    from correlation.fe.assembly import Damper
     from correlation.virtual.effects import StiffnessScale
 
     from ema import DOF
 
-    s = nominal.structure
     kind = ool["type"]
     if kind == "partial_stiffness":
-        sign = 1.0 if ool["side"] == "left" else -1.0
-        beams = []
-        for b in s.beams:
-            if b.region == "top_beam":
-                x = [s.coords[s.index[n]][0] for n in b.nodes]
-                if min(sign * x[0], sign * x[1]) >= -1e-9 and max(sign * x[0], sign * x[1]) > 1e-9:
-                    b = replace(b, region="ool:top_beam_half")
-            beams.append(b)
-        model = replace(nominal, structure=replace(s, beams=tuple(beams)))
-        return model, [StiffnessScale("ool:top_beam_half", float(ool["scale"]))]
+        return _split_top_beam(nominal), [StiffnessScale(f"ool_top_beam_{ool['side']}", float(ool["scale"]))]
     if kind == "distributed_mass":
-        nodes = sorted(set(s.region_nodes(f"spring_lower_{ool['side']}")) | set(s.region_nodes(f"spring_upper_{ool['side']}")))
-        m = float(ool["mass"]) / len(nodes)
-        return nominal.with_elements(masses=[LumpedMass(int(n), m, region="ool:cable", name=f"cable:{n}") for n in nodes]), []
+        return nominal.with_elements(masses=_cable_masses(nominal, ool["side"], "ool:cable", float(ool["mass"]))), []
     if kind == "foreign_damper":
         node = nominal.point(f"foot_{ool['side']}").node
         return nominal.with_elements(dampers=[Damper(DOF(node, d), None, float(ool["value"]), region="ool:foot_damper", name=f"foot:{d}") for d in (1, 3)]), []

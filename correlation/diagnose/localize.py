@@ -11,7 +11,10 @@ model and the test data only (no candidate is fitted here).
   Mottershead & Ahmadian 2001): for each named region, the misfit reduction a one-parameter
   change of its stiffness, of its mass and of its damping would buy to first order,
   ``Δχ² = (gᵀr)²/(gᵀg)`` with ``g = ∂r/∂log p`` at the nominal (every frequency follows the
-  mode's strain-energy fraction in the region, every damping its dissipation fraction); (2) the
+  mode's strain-energy fraction in the region, every damping its dissipation fraction),
+  evaluated with the standard deviations widened (×25, or more, until the bulk of the
+  residuals is in the robust likelihood's near-Gaussian range: first order means nothing in its
+  tails); (2) the
   residual energy of the modal force residual ``(K − ω²M)φ̂`` with SEREP-expanded test shapes
   (O'Callahan et al. 1989), split by region as ``|φ̂ᴴK_rφ̂ − ω²φ̂ᴴM_rφ̂|``, as a share; (3) the
   mean 1 − CoMAC of the test DOFs in the region. Regions are ranked by (1); (2) and (3) are
@@ -157,7 +160,10 @@ def _linear_gain(engine: Engine, obs: Observations, null: Fit, cand: Candidate, 
     """First-order misfit reduction of a one-parameter change of ``cand`` at the nominal."""
     from .candidates import Prediction
 
-    r0 = null.residuals
+    from .selection import linear_scale
+
+    wide = obs.with_scale(linear_scale(null))
+    r0 = residuals(wide, null.prediction, modes=null.residuals.modes, pairs=null.residuals.pairs)
     if cand.type in ("stiffness", "mass"):
         value = 1.0 + step
         h = math.log(value)
@@ -165,7 +171,7 @@ def _linear_gain(engine: Engine, obs: Observations, null: Fit, cand: Candidate, 
         value = cand.lower * 10.0
         h = 1.0
     pred = engine.predict([(cand, value)], null.alpha, null.beta)
-    r1 = residuals(obs, pred, modes=r0.modes, pairs=r0.pairs)
+    r1 = residuals(wide, pred, modes=r0.modes, pairs=r0.pairs)
     g = (r1.vector - r0.vector) / h
     gg = float(g @ g)
     return float((g @ r0.vector) ** 2 / gg) if gg > 0 else 0.0

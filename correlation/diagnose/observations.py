@@ -68,23 +68,26 @@ class NoiseModel:
 
     The floors' defaults are the maximum-likelihood values on 32 calibration campaigns (null,
     single- and two-effect cases of calibration seed 9001, disjoint from the blind suite's seeds)
-    compared with their true models (``benchmarks/calibrate_noise.py``).
+    compared with their true models (``benchmarks/calibrate_noise.py``), except the constant
+    terms, which the calibration puts at 0 and which are held at the reduced model's own accuracy
+    (frequency 2e-5: the Ritz bases against the sparse solution; 1e-3 relative damping, 2e-3
+    shape and participation: the truncated basis of the complex modes).
     """
 
-    frequency: float = 0.0
+    frequency: float = 2.0e-5
     frequency_overlap: float = 2.2e-4
     frequency_window: float = 0.63
     frequency_damping: float = 0.0
-    damping: float = 0.0
+    damping: float = 1.0e-3
     damping_overlap: float = 5.2e-3
     damping_window: float = 1.41
     damping_damping: float = 0.0148
     damping_abs: float = 1.0e-4
-    shape: float = 0.0
+    shape: float = 2.0e-3
     shape_overlap: float = 0.0486
     shape_window: float = 0.647
     shape_damping: float = 0.0
-    participation: float = 0.0
+    participation: float = 2.0e-3
     participation_overlap: float = 0.0304
     participation_window: float = 0.177
     participation_damping: float = 0.0

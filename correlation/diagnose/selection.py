@@ -43,7 +43,7 @@ import numpy as np
 from .candidates import Candidate, Engine, Fit, fit_effects
 from .observations import Observations
 
-__all__ = ["SelectionSettings", "Step", "Selection", "select_effects", "prediction_distance", "score_test", "goodness_of_fit"]
+__all__ = ["SelectionSettings", "Step", "Selection", "select_effects", "prediction_distance", "score_test", "profile_gain", "goodness_of_fit"]
 
 
 @dataclass(frozen=True)
@@ -76,9 +76,10 @@ class SelectionSettings:
         re-fitted in an enriched Ritz space when it is off by more than 2e-5).
     screen
         At step k ≥ 2, only the candidates with the ``screen/(k−1)`` (at least 2) largest
-        score-test statistics at the current model (Rao's score test: the misfit reduction a
-        first-order step of the candidate's parameter buys) and as many of the best of the first
-        step are fitted (every candidate is fitted at the first step).
+        misfit reductions at the current model — the larger of a coarse grid over their range
+        (:func:`profile_gain`, for large changes) and the score test (:func:`score_test`, for
+        small ones) — and as many of the best of the first step are fitted (every candidate is
+        fitted at the first step).
     """
 
     odds: float = 20.0
@@ -174,13 +175,57 @@ def prediction_distance(a: Fit, b: Fit) -> float:
     return float(np.sum(d**2) / max(both.sum(), 1))
 
 
+def profile_gain(engine: Engine, obs: Observations, current: Fit, cand: Candidate, *, points: int = 7, modes: Sequence[int] | None = None) -> float:
+    """The misfit reduction adding ``cand`` to ``current`` buys on a coarse grid of its prior
+    range (the other effects held, α and β profiled), with the standard deviations widened as at
+    the start of a fit's continuation: a cheap, nonlinear screen (a first-order score test says
+    nothing when the gap is several standard deviations wide, which precise frequencies make
+    the rule)."""
+    from .candidates import SCHEDULE, _profiled
+
+    wide = obs.with_scale(SCHEDULE[0])
+    effects = list(current.effects)
+    _, r0, _, _ = _profiled(engine, wide, effects, current.alpha, current.beta, modes, iterations=1)
+    if cand.scale == "grid":
+        values = list(cand.grid)
+    else:
+        lo, hi = cand.unit_bounds
+        values = [cand.from_unit(u) for u in np.linspace(lo, hi, points)]
+        if cand.type in ("stiffness", "mass", "bands"):  # small changes too, either way
+            values += [cand.null * 0.97, cand.null * 1.03]
+    best = r0.chi2
+    for v in values:
+        _, r, _, _ = _profiled(engine, wide, effects + [(cand, v)], current.alpha, current.beta, modes, iterations=1)
+        best = min(best, r.chi2)
+    return float(r0.chi2 - best)
+
+
+def linear_scale(fit: Fit) -> float:
+    """The widening of the standard deviations at which first-order sensitivities mean something
+    for ``fit``'s residuals: ×25, or twice the median normalised residual if larger (the bulk of
+    the residuals in the near-Gaussian range of the robust likelihood)."""
+    from .candidates import SCHEDULE
+
+    raw = np.abs(fit.residuals.raw)
+    raw = raw[np.isfinite(raw)]
+    return float(max(SCHEDULE[0], 2.0 * float(np.median(raw)) if raw.size else 0.0))
+
+
 def score_test(engine: Engine, obs: Observations, current: Fit, cand: Candidate, *, modes: Sequence[int] | None = None) -> float:
     """Rao's score statistic of adding ``cand`` to ``current``: ``(gᵀr)²/(gᵀg)`` with ``g`` the
     change of the residuals for a small step of the candidate from its null value (one-sided for
-    effects that cannot be negative: a mass, a damper, a lossy region, a joint's compliance)."""
+    effects that cannot be negative: a mass, a damper, a lossy region, a joint's compliance),
+    with the standard deviations widened as at the start of a fit's continuation (×25; the
+    robust likelihood is in its tails at a gap of several standard deviations, where first-order
+    sensitivities say nothing: the statistic is right for small changes only)."""
     from .candidates import residuals as _residuals
 
-    r0 = current.residuals
+    # linearised where the likelihood is near-Gaussian over gaps of several %: the standard
+    # deviations widened as at the start of a fit's continuation
+    from .candidates import SCHEDULE
+
+    wide = obs.with_scale(SCHEDULE[0])
+    r0 = _residuals(wide, current.prediction, modes=current.residuals.modes, pairs=current.residuals.pairs)
     if cand.type in ("stiffness", "mass", "bands"):
         trials = [cand.null * 1.01]
     elif cand.type == "spires":
@@ -194,7 +239,7 @@ def score_test(engine: Engine, obs: Observations, current: Fit, cand: Candidate,
     best = 0.0
     for value in trials:
         pred = engine.predict(list(current.effects) + [(cand, value)], current.alpha, current.beta)
-        r1 = _residuals(obs, pred, modes=r0.modes, pairs=r0.pairs)
+        r1 = _residuals(wide, pred, modes=r0.modes, pairs=r0.pairs)
         g = r1.vector - r0.vector
         gg = float(g @ g)
         gr = float(g @ r0.vector)
@@ -251,7 +296,7 @@ def select_effects(
         trials = []
         pool = [c for c in candidates if _compatible(c, chosen)]
         if step > 0 and settings.screen > 0:
-            scores = {c.name: score_test(engine, obs, current, c, modes=modes) for c in pool}
+            scores = {c.name: max(profile_gain(engine, obs, current, c, modes=modes), score_test(engine, obs, current, c, modes=modes)) for c in pool}
             n_keep = max(settings.screen // step, 2)
             keep = set(sorted(scores, key=lambda n: -scores[n])[:n_keep]) | set(first_rank[:n_keep])
             pool = [c for c in pool if c.name in keep]

@@ -1,0 +1,64 @@
+"""Helpers of the diagnosis tests: synthetic test modes made from the model with known effects."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from ema import ModalModel
+
+CACHE: dict = {}
+
+
+@dataclass
+class Lab:
+    nominal: Any
+    candidates: tuple
+    sensors: tuple
+    engine: Any
+    test_dofs: tuple
+    sensor_dofs: tuple
+
+    def candidate(self, name: str) -> Any:
+        return next(c for c in self.candidates if c.name == name)
+
+
+def lab_setup() -> Lab:
+    from correlation.compare.geometry import map_dofs
+    from correlation.diagnose.candidates import Engine, candidate_library
+    from correlation.virtual.campaign import load_campaign
+
+    campaign = load_campaign()
+    nominal = campaign.nominal
+    sensors = tuple((s.point, s.mass) for s in campaign.sensors)
+    cands = candidate_library(nominal, sensor_points=[p for p, _ in sensors])
+    test = campaign.hammer_dofs
+    outs = campaign.output_dofs
+    mapping = map_dofs(list(dict.fromkeys(list(test) + list(outs))), nominal)
+    engine = Engine(nominal, cands, sensors=sensors, mapping=mapping, test_dofs=test, sensor_dofs=outs, cache=CACHE)
+    return Lab(nominal, cands, sensors, engine, tuple(test), tuple(outs))
+
+
+def synthetic_test(lab: Lab, effects: Sequence[tuple[str, float]] = (), *, alpha: float = 0.6, beta: float = 8e-4,
+                   gain: tuple[int, float] | None = None, band: tuple[float, float] = (0.8, 40.0), rel_std: float = 2e-4,
+                   dofs: Sequence[int] | None = None) -> ModalModel:
+    """Test modes as an exact identification would give them: the model's complex modes with
+    ``effects`` (candidate name, value), shapes at the hammer DOFs and participation at the sensors
+    (residue ``φ_d φ_k``), MLMM-like standard deviations ``rel_std·f`` and ``10·rel_std·ζ``.
+    ``gain`` = (sensor index, factor) scales one sensor's participation (a calibration error)."""
+    eff = [(lab.candidate(n), v) for n, v in effects]
+    pred = lab.engine.predict(eff, alpha, beta)
+    keep = np.flatnonzero((pred.frequency >= band[0]) & (pred.frequency <= band[1]))
+    shapes = pred.shapes[:, keep]
+    part = pred.outputs[:, keep].copy()
+    if gain is not None:
+        part[gain[0]] *= gain[1]
+    test_dofs = lab.test_dofs
+    if dofs is not None:
+        shapes = shapes[list(dofs)]
+        test_dofs = tuple(test_dofs[i] for i in dofs)
+    f = pred.frequency[keep]
+    return ModalModel(pred.poles[keep], shapes, test_dofs, part, lab.sensor_dofs,
+                      frequency_std=rel_std * f, damping_std=10 * rel_std * pred.damping[keep])
