@@ -35,7 +35,7 @@ def _frf_section(store: Path, out: Path, stages: dict[str, StageInfo]) -> Sectio
     if "frf" not in stages:
         return None
     frf = read_stage(store, "frf")
-    s = Section("FRF quality")
+    s = Section("Test set-up and FRF quality")
     s.paragraphs.append(
         f"{len(frf.outputs)} outputs × {len(frf.inputs)} inputs = {len(frf.outputs) * len(frf.inputs)} FRFs ({frf.quantity}, {frf.unit}), "
         f"{frf.frequency.size} lines, {frf.frequency[0]:g}–{frf.frequency[-1]:g} Hz, H1 averaged over "
@@ -45,13 +45,77 @@ def _frf_section(store: Path, out: Path, stages: dict[str, StageInfo]) -> Sectio
     )
     if "tables/rejected_hits" in stages:
         s.tables.append(("Rejected hits", read_stage(store, "tables/rejected_hits")))
-    s.figures = _figures(out, ["frf.png"])
+    s.figures = _figures(out, ["setup.png", "frf.png"])
     s.parameters = dict(stages["frf"].parameters)
     return s
 
 
+def _identify_section(store: Path, out: Path, stages: dict[str, StageInfo]) -> Section | None:
+    if "tables/modes" not in stages:
+        return None
+    s = Section("Identified modes")
+    table = read_stage(store, "tables/modes")
+    params = dict(stages["tables/modes"].parameters)
+    s.paragraphs.append(
+        f"PolyMAX (orders up to {params.get('max_order')}) with automatic pole selection, LSFD shapes and MLMM refinement "
+        f"in {params.get('band_hz')} Hz: {len(table)} modes; frequency is the undamped |λ|/2π, the standard deviations are MLMM's."
+    )
+    s.tables.append(("Identified modes", table))
+    s.figures = _figures(out, ["stabilization.png"])
+    s.parameters = params
+    return s
+
+
+def _correlation_section(store: Path, out: Path, stages: dict[str, StageInfo]) -> Section | None:
+    if "correlation/table" not in stages:
+        return None
+    s = Section("Correlation with the nominal FE model")
+    s.paragraphs.append("Test modes paired with the nominal model's modes by MACX (Eq. 4 of the paper) on the test DOFs; "
+                        "MAC and the test mode's MPC beside MACX; Δf = (f_FE − f_test)/f_test.")
+    s.tables.append(("Correlation table (the layout of Table 1)", read_stage(store, "correlation/table")))
+    s.figures = _figures(out, ["macx.png", "mode_pairs.png"])
+    s.parameters = dict(stages["correlation/table"].parameters)
+    return s
+
+
+def _update_section(store: Path, out: Path, stages: dict[str, StageInfo]) -> Section | None:
+    if "update/summary" not in stages:
+        return None
+    s = Section("Model updating")
+    for name, caption in (("update/spires", "Inactive spires per end (spring test)"), ("update/parameters", "Updated parameters"),
+                          ("update/damping", "Rayleigh damping fit"), ("update/correlation_after", "Correlation after updating")):
+        if name in stages:
+            s.tables.append((caption, read_stage(store, name)))
+    summary = read_stage(store, "update/summary")
+    s.paragraphs.append(json.dumps(summary, default=str)[:1500])
+    return s
+
+
+def _absorber_section(store: Path, out: Path, stages: dict[str, StageInfo]) -> Section | None:
+    if "absorber/summary" not in stages:
+        return None
+    import pandas as pd
+
+    s = Section("Head-vibration absorber")
+    summary = read_stage(store, "absorber/summary")
+    rows = [(k, v) for k, v in summary.items() if not isinstance(v, (dict, list))]
+    s.tables.append(("Design and constraints (absorber.json)", pd.DataFrame(rows, columns=["quantity", "value"])))
+    s.figures = _figures(out, [
+        "fig7a_wheel_displacements.png", "fig7b_wheel_forces.png", "fig8a_head_acceleration.png", "fig8b_spectrogram.png",
+        "fig9a_objective_map.png", "fig9b_head_inertance.png", "fig10_head_acceleration_absorber.png",
+        "fig11a_wheel_difference.png", "fig11b_absorber_stroke.png", "truth_head_acceleration.png",
+    ])
+    return s
+
+
 #: Section builders in report order; each returns None when its stage is not in the store.
-SECTION_BUILDERS: list[Callable[[Path, Path, dict[str, StageInfo]], Section | None]] = [_frf_section]
+SECTION_BUILDERS: list[Callable[[Path, Path, dict[str, StageInfo]], Section | None]] = [
+    _frf_section,
+    _identify_section,
+    _correlation_section,
+    _update_section,
+    _absorber_section,
+]
 
 
 def build_sections(store: Path, out: Path, *, missing: Sequence[str] = ()) -> tuple[Section, list[Section]]:
@@ -64,9 +128,8 @@ def build_sections(store: Path, out: Path, *, missing: Sequence[str] = ()) -> tu
         f"modalcorr {__version__}; written {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')} from {store}."
     )
     if "run" in stages:
-        run = read_stage(store, "run")
-        for name, summary in run["summaries"].items():
-            head.paragraphs.append(f"{name}: {summary} ({run['timings_s'].get(name, 0):.1f} s)")
+        for name, summary, seconds in read_stage(store, "run").get("stages", []):
+            head.paragraphs.append(f"{name}: {summary} ({seconds:.1f} s)")
     if missing:
         head.paragraphs.append(f"Stages not built yet: {', '.join(missing)}.")
     sections = [s for s in (b(store, out, stages) for b in SECTION_BUILDERS) if s is not None]
