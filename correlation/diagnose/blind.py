@@ -63,6 +63,9 @@ __all__ = [
     "SuiteScore",
     "score_suite",
     "run_case",
+    "BlindTask",
+    "run_blind_task",
+    "run_suite",
 ]
 
 KINDS: tuple[str, ...] = ("null", "single", "double", "out_of_library")
@@ -535,6 +538,45 @@ def run_case(case: BlindCase, workdir: str | Path, *, cache: dict | None = None,
             p.unlink(missing_ok=True)
     result["timings_s"]["simulate_s"] = t1 - t0
     return score, result
+
+
+@dataclass(frozen=True)
+class BlindTask:
+    """One case of a suite as plain data, for :func:`run_blind_task` (serial or on Dask)."""
+
+    seed: int
+    index: int
+    workdir: str
+    keep: bool = False
+    kind: str | None = None
+
+
+_TASK_CACHE: dict = {}
+
+
+def run_blind_task(task: BlindTask) -> tuple[CaseScore, dict[str, Any]]:
+    """Draw, simulate, diagnose and score case ``task.index`` of suite ``task.seed``: the pure
+    per-case function of the blind suite, the same on this process and on a Dask worker (the
+    process-wide cache only memoises the nominal model's variants and Ritz spaces; BLAS runs on
+    one thread, so that the arithmetic is the same everywhere)."""
+    from correlation.fe.damped import serial_blas
+
+    import warnings
+
+    with warnings.catch_warnings(), serial_blas():
+        warnings.simplefilter("ignore")
+        case = draw_case(task.seed, task.index, task.kind)
+        Path(task.workdir).mkdir(parents=True, exist_ok=True)
+        return run_case(case, task.workdir, cache=_TASK_CACHE, keep=task.keep)
+
+
+def run_suite(tasks: Sequence[BlindTask], *, scheduler: str | None = None, workers: int = 2, progress: bool = False) -> list[tuple[CaseScore, dict[str, Any]]]:
+    """:func:`run_blind_task` over ``tasks`` through :func:`correlation.distributed.map_tasks`:
+    serially (``scheduler=None``), on a local Dask cluster of ``workers`` processes
+    (``"local"``) or on the cluster at an address; results in the order of the tasks."""
+    from correlation.distributed import map_tasks
+
+    return map_tasks(run_blind_task, list(tasks), scheduler=scheduler, workers=workers, progress=progress)
 
 
 @dataclass(frozen=True)

@@ -224,10 +224,17 @@ def candidate_library(model: Any, *, sensor_points: Sequence[str] = ()) -> tuple
         step = 0.5
         grid = tuple(v for v in np.arange(max(0.0, n0 - 1.5), n0 + 1.5 + 1e-9, step) if abs(v - n0) > 1e-9 and info.spring.n_total - 2 * v >= 3)
         out.append(Candidate("spires", name, min(grid), max(grid), "spires per end", n0, scale="grid", grid=grid, description=f"locked spires per end of {name}"))
-    points = list(dict.fromkeys(list(sensor_points) + ["head_point", "foot_left", "foot_right", "knee_left", "knee_right"]))
+    # one candidate per node: a sensor on a named point (acc_left_mid on knee_left) is the same
+    # candidate, named by the structural point, the others' names in its description
+    points = list(dict.fromkeys(["head_point", "foot_left", "foot_right", "knee_left", "knee_right"] + list(sensor_points)))
+    by_node: dict[int, list[str]] = {}
     for p in points:
         if p in model.points:
-            out.append(Candidate("added_mass", p, 0.005, 1.0, "kg", 0.0, points=(p,), description=f"lumped mass at {p}"))
+            by_node.setdefault(int(model.points[p].node), []).append(p)
+    for names in by_node.values():
+        p = names[0]
+        also = f" (where {', '.join(names[1:])} sits)" if len(names) > 1 else ""
+        out.append(Candidate("added_mass", p, 0.005, 1.0, "kg", 0.0, points=(p,), description=f"lumped mass at {p}{also}"))
     if [x for x in s.springs if x.region == "bands"]:
         k0 = [x for x in s.springs if x.region == "bands"][0].value
         out.append(Candidate("bands", "bands", 2.0, 200.0, "N/m", float(k0), description="suspension bands' stiffness"))
