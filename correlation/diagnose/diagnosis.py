@@ -34,7 +34,7 @@ from ema.errors import InputError
 from .candidates import Candidate, Engine, Fit, candidate_library, fit_effects, pair_prediction
 from .localize import Localization, frf_errors, localize, mode_table
 from .observations import NoiseModel, Observations, observations_from_model
-from .selection import Selection, SelectionSettings, select_effects
+from .selection import Selection, SelectionSettings, select_effects, sensitivity_aliases, sensitivity_vectors
 
 __all__ = ["Diagnosis", "diagnose", "diagnose_folder", "overlap_counts", "gap_summary", "MIN_MODES", "MIN_DOFS"]
 
@@ -143,6 +143,7 @@ class Diagnosis:
     unexplained: Mapping[str, Any] = field(default_factory=dict)
     timings: Mapping[str, float] = field(default_factory=dict)
     identification: Mapping[str, Any] = field(default_factory=dict)
+    aliases: tuple[dict, ...] = ()
 
     @property
     def selected(self) -> tuple[tuple[Candidate, float], ...]:
@@ -186,6 +187,7 @@ class Diagnosis:
             "effects": self.effects(),
             "gap": _jsonable(dict(self.gap)),
             "indistinguishable": list(self.indistinguishable),
+            "aliases": list(self.aliases),
             "unexplained": _jsonable(dict(self.unexplained)),
             "notes": list(self.notes),
             "rayleigh": {"before": {"alpha": sel.null.alpha, "beta": sel.null.beta}, "after": {"alpha": sel.final.alpha, "beta": sel.final.beta}},
@@ -414,6 +416,9 @@ def diagnose(
             if ho is not None:
                 gap["held_out"] = ho
         timings["gap_s"] = time.perf_counter() - t
+        t = time.perf_counter()
+        aliases = sensitivity_aliases(sensitivity_vectors(engine, obs, sel.null, cands))
+        timings["aliases_s"] = time.perf_counter() - t
     # indistinguishable candidates, at every accepted step (and at the first when none was)
     twins = []
     for k, step in enumerate(sel.steps):
@@ -424,9 +429,17 @@ def diagnose(
                           "delta_log_evidence": float(dlogz), "distance": float(dist)})
     if twins:
         notes.append("some candidates cannot be told apart with these data: " + "; ".join(f"{t['chosen']} ~ {t['alternative']}" for t in twins))
+    few = obs.n_modes < MIN_MODES or len(obs.dofs) < MIN_DOFS
+    chosen_names = {c.name for c, _ in sel.final.effects}
+    shown = aliases if few else [a for a in aliases if a["a"] in chosen_names or a["b"] in chosen_names]
+    if shown:
+        notes.append(("these candidates' sensitivity vectors are parallel (|cos| ≥ 0.995): the data cannot tell them apart: " if few else
+                      "the selected effects have look-alikes (sensitivity vectors parallel, |cos| ≥ 0.995): ")
+                     + "; ".join(f"{a['a']} ~ {a['b']}" for a in shown[:30]) + (f" and {len(shown) - 30} more pairs" if len(shown) > 30 else ""))
     unexplained = _unexplained_report(obs, sel.final, sel.fit_check) if verdict == "unexplained" else {}
     timings["total_s"] = time.perf_counter() - t0
-    return Diagnosis(verdict, where, sel, tuple(before), tuple(after), gap, tuple(notes), obs, tuple(twins), unexplained, timings, dict(identification or {}))
+    return Diagnosis(verdict, where, sel, tuple(before), tuple(after), gap, tuple(notes), obs, tuple(twins), unexplained, timings, dict(identification or {}),
+                     tuple(aliases))
 
 
 def diagnose_folder(

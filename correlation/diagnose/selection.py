@@ -43,7 +43,8 @@ import numpy as np
 from .candidates import Candidate, Engine, Fit, fit_effects
 from .observations import Observations
 
-__all__ = ["SelectionSettings", "Step", "Selection", "select_effects", "prediction_distance", "score_test", "profile_gain", "goodness_of_fit"]
+__all__ = ["SelectionSettings", "Step", "Selection", "select_effects", "prediction_distance", "score_test", "profile_gain", "goodness_of_fit",
+           "sensitivity_vectors", "sensitivity_aliases"]
 
 
 @dataclass(frozen=True)
@@ -377,3 +378,74 @@ def goodness_of_fit(obs: Observations, fit: Fit, settings: SelectionSettings) ->
         if g["log_gain"] is not None and abs(g["log_gain"]) > settings.unexplained_gain:
             failed.append(f"sensor {g['sensor']} sees the modes scaled by {g['gain']:.3f} (|log| > {settings.unexplained_gain:g}): a calibration error?")
     return {"misfit_per_mode": total, "misfit_per_kind": dict(zip(("frequency", "damping", "shape", "participation"), per_kind)), "sensors": gains, "failed": failed}
+
+
+def _sensitivity_step(c: Candidate) -> float:
+    """A small step of a candidate from its null value (as the score test takes it)."""
+    if c.type in ("stiffness", "mass", "bands"):
+        return c.null * 1.02
+    if c.type == "spires":
+        return min(c.grid, key=lambda g: (abs(abs(g - c.null) - 0.5), g))
+    if c.type == "joint":
+        return c.upper
+    if c.type == "damper":
+        return c.lower * 5.0
+    return c.lower * 2.0
+
+
+def sensitivity_vectors(engine: Engine, obs: Observations, current: Fit, candidates: Sequence[Candidate]) -> dict[str, np.ndarray]:
+    """Each candidate's sensitivity vector at ``current``: the change of the predicted test data
+    for a small step of the candidate, in units of the measurement uncertainty — per paired mode
+    the frequency (``Δf/σ_f``), the damping (``Δζ/σ_ζ``) and the shape at the test DOFs (the
+    change of the unit shape orthogonal to it, real and imaginary parts, ``/σ_s``)."""
+    pred0 = current.prediction
+    pairs = current.residuals.pairs
+    ti = np.array(sorted(pairs), dtype=int)
+    if ti.size == 0:
+        return {}
+    mj = np.array([pairs[int(i)] for i in ti])
+    V0 = pred0.shapes[:, mj]
+    V0 = V0 / np.linalg.norm(V0, axis=0)
+    out: dict[str, np.ndarray] = {}
+    for c in candidates:
+        try:
+            pred = engine.predict(list(current.effects) + [(c, _sensitivity_step(c))], current.alpha, current.beta)
+        except Exception:  # noqa: BLE001 - a candidate whose model cannot be solved has no vector
+            continue
+        from .candidates import pair_prediction
+
+        p1 = pair_prediction(obs, pred)
+        if any(int(i) not in p1 for i in ti):
+            continue
+        m1 = np.array([p1[int(i)] for i in ti])
+        V1 = pred.shapes[:, m1]
+        V1 = V1 / np.linalg.norm(V1, axis=0)
+        V1 = V1 * (np.sum(V0.conj() * V1, axis=0) / np.abs(np.sum(V0.conj() * V1, axis=0))).conj()[None, :]
+        dV = V1 - V0
+        dV = dV - V0 * np.sum(V0.conj() * dV, axis=0)[None, :]
+        g = np.concatenate([
+            (pred.frequency[m1] - pred0.frequency[mj]) / obs.frequency_sigma[ti],
+            (pred.damping[m1] - pred0.damping[mj]) / obs.damping_sigma[ti],
+            (dV.real / obs.shape_sigma[ti][None, :]).ravel(),
+            (dV.imag / obs.shape_sigma[ti][None, :]).ravel(),
+        ])
+        if np.all(np.isfinite(g)) and np.linalg.norm(g) > 0:
+            out[c.name] = g
+    return out
+
+
+def sensitivity_aliases(vectors: dict[str, np.ndarray], *, min_cos: float = 0.995) -> list[dict[str, Any]]:
+    """Pairs of candidates whose sensitivity vectors (:func:`sensitivity_vectors`) are parallel
+    within ``|cos θ| ≥ min_cos``: either explains a gap along the other's direction up to
+    ``sin θ`` (10 % at the default) of its size, so the data cannot tell them apart."""
+    names = list(vectors)
+    if len(names) < 2:
+        return []
+    G = np.array([vectors[n] / np.linalg.norm(vectors[n]) for n in names])
+    C = np.abs(G @ G.T)
+    out = []
+    for a in range(len(names)):
+        for b in range(a + 1, len(names)):
+            if C[a, b] >= min_cos:
+                out.append({"a": names[a], "b": names[b], "cos": float(C[a, b])})
+    return sorted(out, key=lambda d: -d["cos"])

@@ -73,3 +73,17 @@ def test_too_few_dofs_to_discriminate_is_said(lab):
     d = _diagnose(lab, effects=[("stiffness:left_leg", 0.9)], dofs=[0, 1, 2])
     assert any("too few" in n for n in d.notes)
     assert d.verdict in ("cannot discriminate", "no significant gap", "unexplained") or d.indistinguishable
+    # and it says which: with three DOFs on the top beam the left and right feet look alike
+    pairs = {(a["a"], a["b"]) for a in d.aliases}
+    assert ("mass:left_foot", "mass:right_foot") in pairs
+    assert any("cannot tell them apart" in n and "mass:left_foot ~ mass:right_foot" in n for n in d.notes)
+
+
+def test_too_few_modes_flags_the_look_alikes_of_the_chosen_effect(lab):
+    # five modes below 5 Hz: the left leg's stiffness and its upper module's move them alike
+    model = synthetic_test(lab, effects=[("stiffness:left_leg", 0.9)], band=(0.8, 5.0))
+    d = diagnose(model, lab.nominal, sensors=lab.sensors, cache=lab.engine._cache, held_out=False)
+    assert d.observations.n_modes <= 6
+    chosen = {c.name for c, _ in d.selection.final.effects}
+    assert any(a["a"] in chosen or a["b"] in chosen for a in d.aliases)
+    assert any("look-alikes" in n for n in d.notes)
