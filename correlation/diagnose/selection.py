@@ -1,0 +1,451 @@
+"""Which effect: evidence, stepwise selection, "unexplained", and candidates the data cannot tell apart.
+
+**Evidence.** Each model class (the nominal with Rayleigh damping, plus a set of candidate
+effects) is scored by its Laplace-approximated log evidence (Beck & Yuen 2004; Mthembu et al.
+2011; :class:`~correlation.diagnose.candidates.Fit`): the best robust log-likelihood minus an
+Occam factor ``log(prior width / posterior width)`` per parameter. We use it rather than BIC
+because the observations are heterogeneous (frequencies known to 1e-4, damping to a few %,
+shapes and participation in between) and the candidates' parameters are pinned by the data to
+very different degrees: BIC charges every parameter ``½ ln n`` whatever the data say about it,
+while the evidence charges each parameter what it actually costs — the log ratio of its physical
+prior range to the width the data leave it — and it needs nothing beyond the Hessian that the
+Levenberg–Marquardt fit already has. BIC is reported beside it.
+
+**Stepwise selection.** Starting from the null model, every remaining candidate is added in
+turn and fitted together with the effects already chosen (and α, β); the best is accepted if its
+log evidence exceeds the current model's by the threshold ``ln N + ln(odds)``: the prior
+probability of "one more effect" is shared among the N candidates, and ``odds`` (20 by default)
+is the posterior odds asked for. A fit that ends on its prior's bound is not accepted (the
+effect would have to be larger than physically plausible to explain the data: a sign of an effect
+outside the library). At most ``max_effects`` effects.
+
+**Unexplained.** After the selection, the final model's robust misfit per test mode is compared
+with the null distribution of that statistic (calibrated on null campaigns,
+``benchmarks/calibrate_noise.py``): above ``unexplained_misfit`` the gap is reported as not
+explained by the library, with the modes and residual kinds that carry it, and the effects found
+are reported as the nearest candidates rather than as the explanation.
+
+**Indistinguishable candidates.** Two candidates the data cannot tell apart predict the test
+modes within the measurement uncertainty of each other: at each step, an alternative whose log
+evidence is within ``margin`` of the chosen one and whose fitted predictions differ from the
+chosen one's by less than one standard deviation per mode on average is listed beside it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from .candidates import Candidate, Engine, Fit, fit_effects
+from .observations import Observations
+
+__all__ = ["SelectionSettings", "Step", "Selection", "select_effects", "prediction_distance", "score_test", "profile_gain", "goodness_of_fit",
+           "sensitivity_vectors", "sensitivity_aliases"]
+
+
+@dataclass(frozen=True)
+class SelectionSettings:
+    """Settings of the stepwise selection (see the module notes).
+
+    Attributes
+    ----------
+    odds
+        Posterior odds an added effect must reach (with a prior shared among the candidates).
+    max_effects
+        Largest number of effects selected.
+    unexplained_misfit, unexplained_kind, unexplained_gain
+        The final model's goodness of fit: the gap is unexplained if its robust misfit per test
+        mode exceeds ``unexplained_misfit``, or that of one kind (frequency, damping, shape,
+        participation) exceeds its entry of ``unexplained_kind``, or a sensor's median
+        participation ratio test/model is off by more than ``unexplained_gain`` in log (a
+        calibration error, :func:`~correlation.diagnose.localize.channel_gains`). Defaults: 1.15–1.25 ×
+        the largest value of the true models of 32 calibration campaigns
+        (``benchmarks/calibrate_noise.py``: 13.2; 2.43, 3.65, 3.07, 5.46; 0.031).
+    margin
+        Log-evidence margin within which an alternative may be indistinguishable.
+    distinct
+        Mean squared prediction difference per mode (in standard deviations) below which two
+        fitted candidates are indistinguishable.
+    grid_points
+        Grid points of a new effect's parameter search.
+    refine
+        How many of each step's best trials are checked against the sparse eigen-solution (and
+        re-fitted in an enriched Ritz space when it is off by more than 2e-5).
+    screen
+        At step k ≥ 2, only the candidates with the ``screen/(k−1)`` (at least 2) largest
+        misfit reductions at the current model — the larger of a coarse grid over their range
+        (:func:`profile_gain`, for large changes) and the score test (:func:`score_test`, for
+        small ones) — and as many of the best of the first step are fitted (every candidate is
+        fitted at the first step).
+    """
+
+    odds: float = 20.0
+    max_effects: int = 3
+    unexplained_misfit: float = 15.0
+    unexplained_kind: tuple[float, float, float, float] = (3.0, 4.5, 3.8, 6.8)
+    unexplained_gain: float = 0.05
+    margin: float = 6.0
+    distinct: float = 1.0
+    grid_points: int = 9
+    screen: int = 6
+    refine: int = 3
+
+    def threshold(self, n_candidates: int) -> float:
+        return math.log(max(n_candidates, 1)) + math.log(self.odds)
+
+
+@dataclass(frozen=True, eq=False)
+class Step:
+    """One step of the selection: the model it starts from, every trial, the best and whether it
+    was accepted (``gain`` is the best trial's log-evidence gain over ``base``)."""
+
+    base: Fit
+    trials: tuple[Fit, ...]
+    best: int
+    gain: float
+    accepted: bool
+    reason: str
+    indistinguishable: tuple[tuple[int, float, float], ...] = ()
+
+    @property
+    def chosen(self) -> Fit:
+        return self.trials[self.best]
+
+    def new_candidate(self, k: int) -> Candidate:
+        return self.trials[k].effects[-1][0]
+
+
+@dataclass(frozen=True, eq=False)
+class Selection:
+    """The outcome of :func:`select_effects`.
+
+    Attributes
+    ----------
+    null
+        The nominal model with Rayleigh damping fitted.
+    steps
+        Every step, the last one being the first not accepted (or the ``max_effects``-th).
+    final
+        The model with the accepted effects.
+    verdict
+        ``"no significant gap"``, ``"explained"`` or ``"unexplained"``.
+    threshold
+        The log-evidence gain an effect needed.
+    misfit_null, misfit_final
+        Robust misfit per test mode of the null and the final model.
+    elapsed_s
+        Time spent.
+    """
+
+    null: Fit
+    steps: tuple[Step, ...]
+    final: Fit
+    verdict: str
+    threshold: float
+    misfit_null: float
+    misfit_final: float
+    settings: SelectionSettings = field(default_factory=SelectionSettings)
+    elapsed_s: float = 0.0
+    fit_check: dict = field(default_factory=dict)
+
+    @property
+    def selected(self) -> tuple[tuple[Candidate, float], ...]:
+        return self.final.effects
+
+    @property
+    def ranking(self) -> tuple[Fit, ...]:
+        """The first step's trials by decreasing log evidence (every candidate alone)."""
+        if not self.steps:
+            return ()
+        return tuple(sorted(self.steps[0].trials, key=lambda f: -f.log_evidence))
+
+
+def prediction_distance(a: Fit, b: Fit) -> float:
+    """Mean squared difference per test mode of two fits' normalised residuals (frequency, damping,
+    shape, participation), i.e. of their predictions in units of the measurement uncertainty."""
+    ra, rb = a.residuals.raw, b.residuals.raw
+    both = ~(np.isnan(ra).any(axis=1) | np.isnan(rb).any(axis=1))
+    if not both.any():
+        return math.inf
+    d = ra[both] - rb[both]
+    # shape and participation residuals are magnitudes: their difference bounds the distance below
+    return float(np.sum(d**2) / max(both.sum(), 1))
+
+
+def profile_gain(engine: Engine, obs: Observations, current: Fit, cand: Candidate, *, points: int = 7, modes: Sequence[int] | None = None) -> float:
+    """The misfit reduction adding ``cand`` to ``current`` buys on a coarse grid of its prior
+    range (the other effects held, α and β profiled), with the standard deviations widened as at
+    the start of a fit's continuation: a cheap, nonlinear screen (a first-order score test says
+    nothing when the gap is several standard deviations wide, which precise frequencies make
+    the rule)."""
+    from .candidates import SCHEDULE, _profiled
+
+    wide = obs.with_scale(SCHEDULE[0])
+    effects = list(current.effects)
+    _, r0, _, _ = _profiled(engine, wide, effects, current.alpha, current.beta, modes, iterations=1)
+    if cand.scale == "grid":
+        values = list(cand.grid)
+    else:
+        lo, hi = cand.unit_bounds
+        values = [cand.from_unit(u) for u in np.linspace(lo, hi, points)]
+        if cand.type in ("stiffness", "mass", "bands"):  # small changes too, either way
+            values += [cand.null * 0.97, cand.null * 1.03]
+    best = r0.chi2
+    for v in values:
+        _, r, _, _ = _profiled(engine, wide, effects + [(cand, v)], current.alpha, current.beta, modes, iterations=1)
+        best = min(best, r.chi2)
+    return float(r0.chi2 - best)
+
+
+def linear_scale(fit: Fit) -> float:
+    """The widening of the standard deviations at which first-order sensitivities mean something
+    for ``fit``'s residuals: ×25, or twice the median normalised residual if larger (the bulk of
+    the residuals in the near-Gaussian range of the robust likelihood)."""
+    from .candidates import SCHEDULE
+
+    raw = np.abs(fit.residuals.raw)
+    raw = raw[np.isfinite(raw)]
+    return float(max(SCHEDULE[0], 2.0 * float(np.median(raw)) if raw.size else 0.0))
+
+
+def score_test(engine: Engine, obs: Observations, current: Fit, cand: Candidate, *, modes: Sequence[int] | None = None) -> float:
+    """Rao's score statistic of adding ``cand`` to ``current``: ``(gᵀr)²/(gᵀg)`` with ``g`` the
+    change of the residuals for a small step of the candidate from its null value (one-sided for
+    effects that cannot be negative: a mass, a damper, a lossy region, a joint's compliance),
+    with the standard deviations widened as at the start of a fit's continuation (×25; the
+    robust likelihood is in its tails at a gap of several standard deviations, where first-order
+    sensitivities say nothing: the statistic is right for small changes only)."""
+    from .candidates import residuals as _residuals
+
+    # linearised where the likelihood is near-Gaussian over gaps of several %: the standard
+    # deviations widened as at the start of a fit's continuation
+    from .candidates import SCHEDULE
+
+    wide = obs.with_scale(SCHEDULE[0])
+    r0 = _residuals(wide, current.prediction, modes=current.residuals.modes, pairs=current.residuals.pairs)
+    if cand.type in ("stiffness", "mass", "bands"):
+        trials = [cand.null * 1.01]
+    elif cand.type == "spires":
+        trials = [g for g in cand.grid if abs(g - cand.null) <= 0.5 + 1e-9]
+    elif cand.type == "joint":
+        trials = [cand.upper]
+    elif cand.type == "damper":
+        trials = [cand.lower * 5.0]
+    else:
+        trials = [cand.lower]
+    best = 0.0
+    for value in trials:
+        pred = engine.predict(list(current.effects) + [(cand, value)], current.alpha, current.beta)
+        r1 = _residuals(wide, pred, modes=r0.modes, pairs=r0.pairs)
+        g = r1.vector - r0.vector
+        gg = float(g @ g)
+        gr = float(g @ r0.vector)
+        if gg <= 0:
+            continue
+        if cand.type in ("stiffness", "mass", "bands"):
+            best = max(best, gr * gr / gg)
+        elif gr < 0:  # one-sided: only a positive step is allowed, and it must lower the misfit
+            best = max(best, min(gr * gr / gg, -2.0 * gr))
+    return best
+
+
+def _misfit(fit: Fit) -> float:
+    return fit.chi2 / max(len(fit.residuals.modes), 1)
+
+
+def _start(c: Candidate) -> float:
+    if c.scale == "grid":
+        return c.grid[0]
+    if c.type == "joint":
+        return math.sqrt(c.lower * c.upper)
+    return c.null if 0 < c.null < math.inf else math.sqrt(c.lower * c.upper)
+
+
+def _compatible(c: Candidate, chosen: Sequence[Candidate]) -> bool:
+    for d in chosen:
+        if d.name == c.name:
+            return False
+        if c.type == d.type and c.type in ("bands", "spires") and c.target == d.target:
+            return False
+    return True
+
+
+def select_effects(
+    engine: Engine,
+    obs: Observations,
+    candidates: Sequence[Candidate],
+    *,
+    settings: SelectionSettings | None = None,
+    modes: Sequence[int] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> Selection:
+    """Stepwise selection of effects by evidence (see the module notes)."""
+    settings = settings or SelectionSettings()
+    t0 = time.perf_counter()
+    say = progress or (lambda msg: None)
+    null = fit_effects(engine, obs, [], modes=modes)
+    threshold = settings.threshold(len(candidates))
+    current = null
+    chosen: list[Candidate] = []
+    steps: list[Step] = []
+    first_rank: list[str] = []
+    for step in range(settings.max_effects):
+        trials = []
+        pool = [c for c in candidates if _compatible(c, chosen)]
+        if step > 0 and settings.screen > 0:
+            scores = {c.name: max(profile_gain(engine, obs, current, c, modes=modes), score_test(engine, obs, current, c, modes=modes)) for c in pool}
+            n_keep = max(settings.screen // step, 2)
+            keep = set(sorted(scores, key=lambda n: -scores[n])[:n_keep]) | set(first_rank[:n_keep])
+            pool = [c for c in pool if c.name in keep]
+        for c in pool:
+            start = [v for _, v in current.effects] + [_start(c)]
+            try:
+                f = fit_effects(engine, obs, chosen + [c], start=start, search=[len(chosen)], alpha=current.alpha, beta=current.beta,
+                                modes=modes, grid_points=settings.grid_points)
+            except Exception as err:  # a candidate whose model cannot be solved is left out, said
+                say(f"candidate {c.name} left out: {err}")
+                continue
+            trials.append(f)
+        if not trials:
+            break
+        gains = np.array([f.log_evidence - current.log_evidence for f in trials])
+        # the best few are checked against the sparse eigen-solution and, where the Ritz model
+        # is off, re-fitted in a space enriched with the exact modes (until it is not)
+        for k in list(np.argsort(-gains)[: settings.refine]):
+            for _ in range(2):
+                f = trials[k]
+                err = engine.enrich(list(f.effects))
+                if err <= 2e-5:
+                    break
+                f2 = fit_effects(engine, obs, list(f.candidates), start=[v for _, v in f.effects], alpha=f.alpha, beta=f.beta, modes=modes,
+                                 schedule=(4.0, 1.0))
+                trials[k] = f2
+            gains[k] = trials[k].log_evidence - current.log_evidence
+        if step == 0:
+            first_rank = [trials[k].names[-1] for k in np.argsort(-gains)]
+        admissible = [k for k, f in enumerate(trials) if not f.at_bound[-1]]
+        order = sorted(admissible, key=lambda k: -gains[k])
+        if not order:
+            steps.append(Step(current, tuple(trials), int(np.argmax(gains)), float(gains.max()), False, "every candidate's fit ends on its prior's bound"))
+            break
+        best = order[0]
+        accepted = bool(gains[best] >= threshold)
+        reason = f"log-evidence gain {gains[best]:.1f} {'≥' if accepted else '<'} threshold {threshold:.1f}"
+        twins = []
+        for k in order[1:]:
+            if gains[best] - gains[k] > settings.margin:
+                break
+            d = prediction_distance(trials[best], trials[k])
+            if d < settings.distinct:
+                twins.append((k, float(gains[best] - gains[k]), d))
+        steps.append(Step(current, tuple(trials), best, float(gains[best]), accepted, reason, tuple(twins)))
+        say(f"step {step + 1}: best {trials[best].names[-1]} (gain {gains[best]:.1f}, threshold {threshold:.1f}){' accepted' if accepted else ''}")
+        if not accepted:
+            break
+        current = trials[best]
+        chosen = list(current.candidates)
+    m_null, m_final = _misfit(null), _misfit(current)
+    gof = goodness_of_fit(obs, current, settings)
+    if gof["failed"]:
+        verdict = "unexplained"
+    elif chosen:
+        verdict = "explained"
+    else:
+        verdict = "no significant gap"
+    return Selection(null, tuple(steps), current, verdict, threshold, m_null, m_final, settings, time.perf_counter() - t0, gof)
+
+
+def goodness_of_fit(obs: Observations, fit: Fit, settings: SelectionSettings) -> dict[str, Any]:
+    """The final model's fit against the calibrated thresholds (see :class:`SelectionSettings`)."""
+    from .localize import channel_gains
+
+    vec = fit.residuals.vector.reshape(-1, 4)
+    n = max(vec.shape[0], 1)
+    per_kind = [float(np.sum(vec[:, j] ** 2) / n) for j in range(4)]
+    total = float(np.sum(vec**2) / n)
+    gains = channel_gains(obs, fit)
+    failed = []
+    if total > settings.unexplained_misfit:
+        failed.append(f"misfit per mode {total:.2f} > {settings.unexplained_misfit:g}")
+    for name, value, limit in zip(("frequency", "damping", "shape", "participation"), per_kind, settings.unexplained_kind):
+        if value > limit:
+            failed.append(f"{name} misfit per mode {value:.2f} > {limit:g}")
+    for g in gains:
+        if g["log_gain"] is not None and abs(g["log_gain"]) > settings.unexplained_gain:
+            failed.append(f"sensor {g['sensor']} sees the modes scaled by {g['gain']:.3f} (|log| > {settings.unexplained_gain:g}): a calibration error?")
+    return {"misfit_per_mode": total, "misfit_per_kind": dict(zip(("frequency", "damping", "shape", "participation"), per_kind)), "sensors": gains, "failed": failed}
+
+
+def _sensitivity_step(c: Candidate) -> float:
+    """A small step of a candidate from its null value (as the score test takes it)."""
+    if c.type in ("stiffness", "mass", "bands"):
+        return c.null * 1.02
+    if c.type == "spires":
+        return min(c.grid, key=lambda g: (abs(abs(g - c.null) - 0.5), g))
+    if c.type == "joint":
+        return c.upper
+    if c.type == "damper":
+        return c.lower * 5.0
+    return c.lower * 2.0
+
+
+def sensitivity_vectors(engine: Engine, obs: Observations, current: Fit, candidates: Sequence[Candidate]) -> dict[str, np.ndarray]:
+    """Each candidate's sensitivity vector at ``current``: the change of the predicted test data
+    for a small step of the candidate, in units of the measurement uncertainty — per paired mode
+    the frequency (``Δf/σ_f``), the damping (``Δζ/σ_ζ``) and the shape at the test DOFs (the
+    change of the unit shape orthogonal to it, real and imaginary parts, ``/σ_s``)."""
+    pred0 = current.prediction
+    pairs = current.residuals.pairs
+    ti = np.array(sorted(pairs), dtype=int)
+    if ti.size == 0:
+        return {}
+    mj = np.array([pairs[int(i)] for i in ti])
+    V0 = pred0.shapes[:, mj]
+    V0 = V0 / np.linalg.norm(V0, axis=0)
+    out: dict[str, np.ndarray] = {}
+    for c in candidates:
+        try:
+            pred = engine.predict(list(current.effects) + [(c, _sensitivity_step(c))], current.alpha, current.beta)
+        except Exception:  # noqa: BLE001 - a candidate whose model cannot be solved has no vector
+            continue
+        from .candidates import pair_prediction
+
+        p1 = pair_prediction(obs, pred)
+        if any(int(i) not in p1 for i in ti):
+            continue
+        m1 = np.array([p1[int(i)] for i in ti])
+        V1 = pred.shapes[:, m1]
+        V1 = V1 / np.linalg.norm(V1, axis=0)
+        V1 = V1 * (np.sum(V0.conj() * V1, axis=0) / np.abs(np.sum(V0.conj() * V1, axis=0))).conj()[None, :]
+        dV = V1 - V0
+        dV = dV - V0 * np.sum(V0.conj() * dV, axis=0)[None, :]
+        g = np.concatenate([
+            (pred.frequency[m1] - pred0.frequency[mj]) / obs.frequency_sigma[ti],
+            (pred.damping[m1] - pred0.damping[mj]) / obs.damping_sigma[ti],
+            (dV.real / obs.shape_sigma[ti][None, :]).ravel(),
+            (dV.imag / obs.shape_sigma[ti][None, :]).ravel(),
+        ])
+        if np.all(np.isfinite(g)) and np.linalg.norm(g) > 0:
+            out[c.name] = g
+    return out
+
+
+def sensitivity_aliases(vectors: dict[str, np.ndarray], *, min_cos: float = 0.995) -> list[dict[str, Any]]:
+    """Pairs of candidates whose sensitivity vectors (:func:`sensitivity_vectors`) are parallel
+    within ``|cos θ| ≥ min_cos``: either explains a gap along the other's direction up to
+    ``sin θ`` (10 % at the default) of its size, so the data cannot tell them apart."""
+    names = list(vectors)
+    if len(names) < 2:
+        return []
+    G = np.array([vectors[n] / np.linalg.norm(vectors[n]) for n in names])
+    C = np.abs(G @ G.T)
+    out = []
+    for a in range(len(names)):
+        for b in range(a + 1, len(names)):
+            if C[a, b] >= min_cos:
+                out.append({"a": names[a], "b": names[b], "cos": float(C[a, b])})
+    return sorted(out, key=lambda d: -d["cos"])
