@@ -318,6 +318,50 @@ def _updated_effects(ctx: Context, walking: Any) -> list[Any]:
     return effects
 
 
+def _test_folder(ctx: Context) -> Path | None:
+    """The lab's test folder (the one holding ``setup.json``) of the time records, if any."""
+    for parent in dict.fromkeys([f.parent for f in ctx.files] + [f.parent.parent for f in ctx.files]):
+        if (parent / "setup.json").is_file():
+            return parent
+    return None
+
+
+def stage_diagnose(ctx: Context) -> str:
+    """The sim-to-real gap diagnosis (docs/diagnosis.md) of the test folder against the nominal
+    model: where, which candidate effect (or none, or unexplained), how far the gap shrinks.
+    It reads the test folder and the model only — the same function as ``modalcorr diagnose``."""
+    from correlation.commands.diagnose import write_outputs
+    from correlation.diagnose import diagnose_folder
+    from correlation.fe.model import load_model
+
+    folder = _test_folder(ctx)
+    if folder is None:
+        summary = {"verdict": "not run", "why": "the diagnosis needs the lab's test folder (setup.json beside the time records: "
+                   "hammer DOFs, sensors and their masses, processing); none found"}
+        write_stage(ctx.store, "diagnose/summary", summary)
+        return f"not run: {summary['why']}"
+    setup = json.loads((folder / "setup.json").read_text(encoding="utf-8"))
+    model = load_model(ctx.model, config=str(setup.get("config", "free")))
+    progress = (lambda msg: log.info("diagnose: %s", msg)) if ctx.progress else None
+    diagnosis = diagnose_folder(folder, model=model, progress=progress)
+    geometry = _geometry_file(ctx)
+    if geometry is not None:
+        from ema.io.uff import read_geometry
+
+        geometry = read_geometry(geometry)
+    write_outputs(diagnosis, ctx.out / "diagnose", model=model, geometry=geometry)
+    result = diagnosis.to_dict()
+    tables = diagnosis.tables()
+    params = {"folder": str(folder), "model": str(ctx.model or "default")}
+    write_stage(ctx.store, "diagnose/summary", {k: result[k] for k in ("verdict", "gap", "notes", "unexplained", "timings_s")}, parameters=params)
+    for name in ("effects", "regions", "modes_before", "modes_after"):
+        write_stage(ctx.store, f"diagnose/{name}", tables[name], parameters=params)
+    before, after = result["gap"]["before"], result["gap"]["after"]
+    named = [f"{e['type']} {e['region']} = {e['value']:.3g}" for e in result["effects"] if e.get("role") != "candidate"]
+    return (f"{result['verdict']}: {'; '.join(named) or 'no effect'}; mean |Δf| {before['mean_abs_df_pct']:.2f} % → "
+            f"{after['mean_abs_df_pct']:.2f} %, mean 1 − MACX {before['mean_one_minus_macx']:.3f} → {after['mean_one_minus_macx']:.3f}")
+
+
 def stage_report(ctx: Context) -> str:
     from correlation.report.html import write_report
     from correlation.report.pdf import write_pdf
@@ -333,12 +377,13 @@ STAGES: dict[str, Callable[[Context], str]] = {
     "identify": stage_identify,
     "correlate": stage_correlate,
     "update": stage_update,
+    "diagnose": stage_diagnose,
     "absorber": stage_absorber,
     "report": stage_report,
 }
 
 #: Stages of the full pipeline that are not built yet (said in the summary and the report).
-MISSING: tuple[str, ...] = ("diagnose",)
+MISSING: tuple[str, ...] = ()
 
 
 def run_pipeline(ctx: Context, *, stages: Sequence[str] | None = None) -> dict[str, str]:

@@ -27,8 +27,12 @@ def test_run_writes_store_tables_figures_and_report(run_dir):
     assert (run_dir / "tables" / "rejected_hits.csv").read_text().count("double hit") == 1
     assert (run_dir / "figures" / "frf.png").stat().st_size > 10_000
     report = (run_dir / "report.html").read_text()
-    assert "FRF quality" in report and "data:image/png;base64," in report and "Stages not built yet" in report
+    assert "FRF quality" in report and "data:image/png;base64," in report and "Sim-to-real gap diagnosis" in report and "Stages not built yet" not in report
     assert (run_dir / "report.pdf").read_bytes()[:5] == b"%PDF-"
+    # small.toml has 3 hammer DOFs: the diagnosis must say it cannot tell effects apart, not guess
+    diagnosis = read_stage(run_dir / "project.h5", "diagnose/summary")
+    assert diagnosis["verdict"] == "cannot discriminate" and any("too few to tell effects apart" in n for n in diagnosis["notes"])
+    assert (run_dir / "diagnose" / "diagnosis.json").is_file() and (run_dir / "diagnose" / "figures" / "gap_per_mode.png").is_file()
 
 
 def test_second_run_uses_the_cached_campaign(run_dir, caplog):

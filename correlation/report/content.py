@@ -91,6 +91,34 @@ def _update_section(store: Path, out: Path, stages: dict[str, StageInfo]) -> Sec
     return s
 
 
+def _diagnosis_section(store: Path, out: Path, stages: dict[str, StageInfo]) -> Section | None:
+    if "diagnose/summary" not in stages:
+        return None
+    s = Section("Sim-to-real gap diagnosis")
+    summary = read_stage(store, "diagnose/summary")
+    if summary.get("verdict") == "not run":
+        s.paragraphs.append(f"Not run: {summary.get('why', '')}.")
+        return s
+    gap = summary["gap"]
+    b, a = gap["before"], gap["after"]
+    s.paragraphs.append(
+        f"Verdict: {summary['verdict']}. The test modes against the nominal model, every candidate effect of the library "
+        f"(type × region) fitted and compared by its evidence, stepwise (docs/diagnosis.md). Gap before → after the selected "
+        f"effects: mean |Δf| {b['mean_abs_df_pct']:.2f} % → {a['mean_abs_df_pct']:.2f} %, mean 1 − MACX "
+        f"{b['mean_one_minus_macx']:.3f} → {a['mean_one_minus_macx']:.3f}."
+        + (f" On the modes held out of the re-fit: mean |Δf| {gap['held_out']['before']['mean_abs_df_pct']:.2f} % → "
+           f"{gap['held_out']['after']['mean_abs_df_pct']:.2f} %." if gap.get("held_out") else "")
+    )
+    s.paragraphs.extend(summary.get("notes", []))
+    for name, caption in (("diagnose/effects", "Candidate effects, ranked"), ("diagnose/regions", "Where: regions ranked by their evidence"),
+                          ("diagnose/modes_before", "Gap per mode, nominal model"), ("diagnose/modes_after", "Gap per mode, with the selected effects")):
+        if name in stages:
+            s.tables.append((caption, read_stage(store, name)))
+    s.figures = [out / "diagnose" / "figures" / n for n in ("gap_per_mode.png", "gap_per_region.png") if (out / "diagnose" / "figures" / n).is_file()]
+    s.parameters = dict(stages["diagnose/summary"].parameters)
+    return s
+
+
 def _absorber_section(store: Path, out: Path, stages: dict[str, StageInfo]) -> Section | None:
     if "absorber/summary" not in stages:
         return None
@@ -114,6 +142,7 @@ SECTION_BUILDERS: list[Callable[[Path, Path, dict[str, StageInfo]], Section | No
     _identify_section,
     _correlation_section,
     _update_section,
+    _diagnosis_section,
     _absorber_section,
 ]
 
