@@ -22,6 +22,13 @@ the maximum-likelihood cost for circular complex Gaussian FRF noise, over
   around its start (``max_pole_shift`` half-power half-bandwidths), and the refined model is
   returned only if its cost is below that of the starting model (else the start, with
   ``accepted=False``);
+- a per-mode adequacy guard: the ML estimate is unbiased only where the model describes the
+  data to within the noise. Where the weighted residual around a mode's resonance stays
+  above ``adequacy`` times the noise variance after refinement, model errors (not noise)
+  set that pole, and it is held at its start while the others are refined again. On the
+  default campaign the residual is 26–1300 times the coherence's variance around every mode
+  (leakage, out-of-band modes, the unmodelled suspension and the merged 34.2 Hz mode), and
+  even without noise MLMM moved exact poles by up to 4 %; there every mode is held;
 - the standard deviations of frequency and damping come from the pole block of
   ``s² (JᵀJ)⁻¹`` (``s²`` the residual cost over the degrees of freedom), which is the
   inverse of the Schur complement, propagated to ``|λ|/2π`` and ``−Re λ/|λ|``.
@@ -109,6 +116,7 @@ def refine_model(
     max_iterations: int = 30,
     tolerance: float = 1e-9,
     max_pole_shift: float = 1.0,
+    adequacy: float = 4.0,
     chunk_size: int = 32,
 ) -> Refinement:
     """Maximum-likelihood refinement of ``model`` on ``frf`` (MLMM).
@@ -134,6 +142,13 @@ def refine_model(
         Trust region: no pole moves farther from its start than this many times its
         ``|Re λ|`` (the half-power half-bandwidth, rad/s). Keeps poles of badly fitted modes
         from drifting onto a neighbour's.
+    adequacy
+        Per-mode guard: a mode whose residual around its resonance (``|f − f_i| ≤ 2 ζ_i
+        f_i``), after refining every mode, still exceeds this many times the noise variance
+        (from the coherence; without it, the cost per degree of freedom) is held at its start
+        and the others are refined again (``metadata["held_modes"]``,
+        ``metadata["local_cost"]``): there model errors, not the noise, set the ML estimate.
+        ``inf`` turns it off.
     chunk_size
         Most shape DOFs processed together when assembling the normal equations (fewer
         when the Jacobian of a chunk would exceed about 50 MB).
@@ -143,7 +158,7 @@ def refine_model(
     Refinement
     """
     with serial_blas():
-        return _refine_model(frf, model, band, weighting, reference, max_iterations, tolerance, max_pole_shift, chunk_size)
+        return _refine_model(frf, model, band, weighting, reference, max_iterations, tolerance, max_pole_shift, adequacy, chunk_size)
 
 
 def _refine_model(
@@ -155,6 +170,7 @@ def _refine_model(
     max_iterations: int,
     tolerance: float,
     max_pole_shift: float,
+    adequacy: float,
     chunk_size: int,
 ) -> Refinement:
     if model.n_modes == 0:
@@ -190,6 +206,7 @@ def _refine_model(
         var = variance_floor(data.noise_ratio * np.abs(H0) ** 2)
         # unit coherence everywhere (noise-free data): no variance to weight with
         data = replace(data, weight=1.0 / np.sqrt(var) if np.all(var > 0) else None)
+    calibrated = isinstance(weighting, str) and weighting == "coherence" and data.weight is not None
     # Scale so that the unweighted cost is O(number of equations).
     if data.weight is None:
         w = np.full((n_d, m, n_f), 1.0 / float(np.sqrt(np.mean(np.abs(H) ** 2))))
@@ -213,47 +230,77 @@ def _refine_model(
     # without it, poles of modes the model cannot fit well (edge modes, unmodelled
     # suspension modes) drift onto a neighbour and two poles end up sharing one mode.
     reach = float(max_pole_shift) * np.abs((model.poles).real)
-    lam, part = lam0.copy(), part0.copy()
-    psi, LR, UR = locals_for(lam, part)
-    cost = cost_of(lam, part, psi, LR, UR)
-    history = [cost]
-    mu = 1e-3
-    converged = False
-    it = 0
-    S = None
-    for it in range(1, int(max_iterations) + 1):
-        S, grad = _reduced_normal_equations(H, w, s, q, lam, part, psi, LR, UR, use_lr, use_ur, fixed, chunk_size)
-        d = np.sqrt(np.maximum(np.diag(S), 1e-300))
-        Sn = S / d[:, None] / d[None, :]
-        gn = grad / d
-        improved = False
-        for _ in range(12):
-            try:
-                step = np.linalg.solve(Sn + mu * np.eye(Sn.shape[0]), gn) / d
-            except np.linalg.LinAlgError:
+    psi0, LR0, UR0 = locals_for(lam0, part0)
+    cost0 = cost_of(lam0, part0, psi0, LR0, UR0)
+
+    def lm(frozen: np.ndarray) -> tuple:
+        """Levenberg–Marquardt from the start with the modes in ``frozen`` held at it."""
+        lam, part, psi, LR, UR, cost = lam0.copy(), part0.copy(), psi0, LR0, UR0, cost0
+        history = [cost]
+        free = _free_parameters(part.shape[0], n, fixed, frozen)
+        mu = 1e-3
+        converged = False
+        it = 0
+        for it in range(1, int(max_iterations) + 1):
+            S, grad = _reduced_normal_equations(H, w, s, q, lam, part, psi, LR, UR, use_lr, use_ur, fixed, chunk_size)
+            S, grad = S[np.ix_(free, free)], grad[free]
+            d = np.sqrt(np.maximum(np.diag(S), 1e-300))
+            Sn = S / d[:, None] / d[None, :]
+            gn = grad / d
+            improved = False
+            for _ in range(12):
+                try:
+                    step_free = np.linalg.solve(Sn + mu * np.eye(Sn.shape[0]), gn) / d
+                except np.linalg.LinAlgError:
+                    mu *= 10
+                    continue
+                step = np.zeros(free.size)
+                step[free] = step_free
+                lam_t, part_t = _apply(lam, part, step, fixed)
+                if np.any(lam_t.real >= 0) or np.any(lam_t.imag <= 0) or np.any(np.abs(lam_t - lam0) > reach):
+                    mu *= 10
+                    continue
+                psi_t, LR_t, UR_t = locals_for(lam_t, part_t)
+                cost_t = cost_of(lam_t, part_t, psi_t, LR_t, UR_t)
+                if np.isfinite(cost_t) and cost_t < cost:
+                    improved = True
+                    break
                 mu *= 10
-                continue
-            lam_t, part_t = _apply(lam, part, step, fixed)
-            if np.any(lam_t.real >= 0) or np.any(lam_t.imag <= 0) or np.any(np.abs(lam_t - lam0) > reach):
-                mu *= 10
-                continue
-            psi_t, LR_t, UR_t = locals_for(lam_t, part_t)
-            cost_t = cost_of(lam_t, part_t, psi_t, LR_t, UR_t)
-            if np.isfinite(cost_t) and cost_t < cost:
-                improved = True
+            if not improved:
+                converged = True
+                it -= 1
                 break
-            mu *= 10
-        if not improved:
-            converged = True
-            it -= 1
-            break
-        rel = (cost - cost_t) / cost
-        lam, part, psi, LR, UR, cost = lam_t, part_t, psi_t, LR_t, UR_t, cost_t
-        history.append(cost)
-        mu = max(mu / 10, 1e-12)
-        if rel < tolerance:
-            converged = True
-            break
+            rel = (cost - cost_t) / cost
+            lam, part, psi, LR, UR, cost = lam_t, part_t, psi_t, LR_t, UR_t, cost_t
+            history.append(cost)
+            mu = max(mu / 10, 1e-12)
+            if rel < tolerance:
+                converged = True
+                break
+        return lam, part, psi, LR, UR, cost, history, it, converged
+
+    # Per-mode guard (model adequacy). With the variance from the coherence the weighted
+    # residual |w r|² has mean 1 where the modal model describes the data to within the
+    # noise. It is measured around each mode's resonance (|f − f_i| ≤ 2 ζ_i f_i, at least
+    # 3 lines) after a refinement of all modes; where it still exceeds ``adequacy`` the
+    # residual there is dominated by what the model cannot describe (leakage, the residual
+    # terms' approximation of out-of-band modes, a missing or merged neighbour), the ML
+    # estimate of that pole is biased by it (measured on the default campaign without noise:
+    # poles exact at the start move by up to 4 %), and the mode is held at its start while
+    # the others are refined again. Without coherence the noise variance is unknown and the
+    # cost per degree of freedom of the refined model stands for it.
+    lam, part, psi, LR, UR, cost, history, it, converged = lm(np.zeros(n, dtype=bool))
+    r_fit = np.abs(w * (H - evaluate(s, lam, psi, part, LR if use_lr else None, UR if use_ur else None, q))) ** 2
+    n_par = n_d * (2 * n + m * (int(use_lr) + int(use_ur))) + 2 * n + 2 * int(_free_mask(m, n, fixed).sum())
+    noise_level = 1.0 if calibrated else 2.0 * float(np.sum(r_fit)) / max(2 * H.size - n_par, 1)
+    local = _local_cost(r_fit, freq, lam) / noise_level
+    frozen = local > float(adequacy)
+    held = [int(i) for i in np.flatnonzero(frozen)]
+    if frozen.all():
+        lam, part, psi, LR, UR, cost = lam0.copy(), part0.copy(), psi0, LR0, UR0, cost0
+        history, it, converged = [cost0], 0, True
+    elif frozen.any():
+        lam, part, psi, LR, UR, cost, history, it, converged = lm(frozen)
 
     accepted = cost < initial_cost
     if accepted:
@@ -295,6 +342,8 @@ def _refine_model(
             "band_hz": (float(freq[0]), float(freq[-1])),
             "noise_scale_s2": s2,
             "n_equations": 2 * H.size,
+            "held_modes": tuple(held),
+            "local_cost": tuple(float(x) for x in local),
         },
     )
 
@@ -361,6 +410,30 @@ def pole_uncertainty(
 
 
 # --------------------------------------------------------------------- helpers
+def _local_cost(r2: np.ndarray, freq: np.ndarray, lam: np.ndarray) -> np.ndarray:
+    """Mean of ``r2 (n_d, m, n_f)`` over the lines within two half-power bandwidths of each
+    pole (at least the 3 nearest lines)."""
+    fn = np.abs(lam) / (2 * np.pi)
+    zeta = -lam.real / np.abs(lam)
+    out = np.empty(lam.size)
+    per_line = np.mean(r2, axis=(0, 1))
+    for i in range(lam.size):
+        near = np.abs(freq - fn[i]) <= 2 * zeta[i] * fn[i]
+        if near.sum() < 3:
+            near = np.zeros(freq.size, dtype=bool)
+            near[np.argsort(np.abs(freq - fn[i]))[:3]] = True
+        out[i] = float(np.mean(per_line[near]))
+    return out
+
+
+def _free_parameters(m: int, n: int, fixed: np.ndarray, frozen: np.ndarray) -> np.ndarray:
+    """Boolean mask over the global parameters (Re λ, Im λ, Re l, Im l free entries) that are
+    free: those of the modes not in ``frozen``."""
+    mask = _free_mask(m, n, fixed)
+    modes_of_l = np.nonzero(mask)[1]  # mode of each free participation entry, in order
+    return np.concatenate([~frozen, ~frozen, ~frozen[modes_of_l], ~frozen[modes_of_l]])
+
+
 def _apply(lam: np.ndarray, part: np.ndarray, step: np.ndarray, fixed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     n = lam.size
     m = part.shape[0]

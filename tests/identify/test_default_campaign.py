@@ -23,7 +23,7 @@ import pytest
 from correlation.virtual.campaign import load_campaign
 from correlation.virtual.simulate import simulate_campaign, truth_path_for
 from ema.dof import DOF
-from ema.identify import identify
+from ema.identify import identify, refine_model
 from ema.identify._common import mac_vectors
 from ema.io.uff import read_time
 from ema.signal.estimate import estimate_frf
@@ -49,7 +49,7 @@ def campaign(tmp_path_factory):
     lo, hi = truth["band_hz"]
     modes = [m for m in truth["modes"] if not m["rigid"] and m["damping_ratio"] < 1.0 and lo <= m["frequency_hz"] <= hi]
     found = identify(frf, band=(0.0, 50.0), max_order=80)
-    return modes, found
+    return modes, found, frf
 
 
 def _meets(found, mode) -> tuple[bool, float, float]:
@@ -65,7 +65,7 @@ def _known(mode) -> bool:
 
 
 def test_structural_modes_above_1hz_meet_the_target(campaign):
-    modes, found = campaign
+    modes, found, _ = campaign
     scored = [m for m in modes if m["frequency_hz"] > 1.0 and not _known(m)]
     assert len(scored) >= 10
     for m in scored:
@@ -76,14 +76,14 @@ def test_structural_modes_above_1hz_meet_the_target(campaign):
 
 @pytest.mark.xfail(strict=True, reason="; ".join(f"{f} Hz: {why}" for f, why in KNOWN.items()))
 def test_known_shortfalls_above_1hz(campaign):
-    modes, found = campaign
+    modes, found, _ = campaign
     known = [m for m in modes if _known(m)]
     assert known and all(_meets(found, m)[0] for m in known)
 
 
 @pytest.mark.xfail(strict=True, reason="the 0.479 Hz mode (ζ 3.6 %) among the suspension modes: frequency +1.5 %, damping −27 %")
 def test_modes_below_1hz_meet_the_target(campaign):
-    modes, found = campaign
+    modes, found, _ = campaign
     low = [m for m in modes if m["frequency_hz"] <= 1.0]
     assert low and all(_meets(found, m)[0] for m in low)
 
@@ -91,7 +91,7 @@ def test_modes_below_1hz_meet_the_target(campaign):
 def test_shapes_match_the_truth(campaign):
     # Complex MAC against the truth's shapes at the hammer DOFs. Overlapping modes (26–29 Hz,
     # ζ ≈ 7 %, 1 Hz apart) are hard to separate with 3 references, so the median is checked.
-    modes, found = campaign
+    modes, found, _ = campaign
     model = found.model
     macs = []
     for m in modes:
@@ -103,3 +103,27 @@ def test_shapes_match_the_truth(campaign):
         macs.append(mac_vectors(model.shapes[[model.dofs.index(d) for d in dofs], j : j + 1], truth[:, None])[0, 0])
         print(f"{m['frequency_hz']:7.3f} Hz MAC {macs[-1]:.4f}")
     assert np.median(macs) > 0.95
+
+
+def test_mlmm_is_never_worse_than_polymax_on_any_mode(campaign):
+    # Issue 5: MLMM never worse than PolyMAX on the same data. Per truth mode (all of them,
+    # the suspension-band and merged ones included) MLMM's error may exceed PolyMAX's by at
+    # most MLMM's own reported standard deviation, in frequency and in damping. Before the
+    # per-mode adequacy guard, measured: 0.934 Hz Δζ +1.8 % → +34.8 % (σ 2.6 %), 1.152 Hz
+    # Δf +0.02 % → −1.99 % (σ 0.09 %), 26.65 Hz Δf −0.19 % → −0.76 % (σ 0.03 %), the 33.08 Hz
+    # pole moved onto 33.5 Hz between the 32.9 and 34.2 Hz modes.
+    modes, found, frf = campaign
+    start = found.shapes.model
+    ref = refine_model(frf, start)
+    assert ref.final_cost <= ref.initial_cost
+    ml = ref.model
+    assert ml.frequency_std is not None and ml.damping_std is not None
+    for m in modes:
+        f_t, z_t = m["frequency_hz"], m["damping_ratio"]
+        i = int(np.argmin(np.abs(start.frequency - f_t)))
+        j = int(np.argmin(np.abs(ml.frequency - f_t)))
+        df_pm, df_ml = abs(start.frequency[i] - f_t), abs(ml.frequency[j] - f_t)
+        dz_pm, dz_ml = abs(start.damping[i] - z_t), abs(ml.damping[j] - z_t)
+        print(f"{f_t:7.3f} Hz: |Δf| {df_pm:.2e} → {df_ml:.2e} Hz (σ {ml.frequency_std[j]:.1e}), |Δζ| {dz_pm:.2e} → {dz_ml:.2e} (σ {ml.damping_std[j]:.1e})")
+        assert df_ml <= df_pm + ml.frequency_std[j], f"{f_t:.3f} Hz: MLMM frequency error {df_ml:.3g} Hz > PolyMAX's {df_pm:.3g} + σ {ml.frequency_std[j]:.3g}"
+        assert dz_ml <= dz_pm + ml.damping_std[j], f"{f_t:.3f} Hz: MLMM damping error {dz_ml:.3g} > PolyMAX's {dz_pm:.3g} + σ {ml.damping_std[j]:.3g}"

@@ -33,6 +33,8 @@ def test_mlmm_lowers_the_cost_and_the_damping_error_at_5pct_noise(runs_5pct):
     pm_f, pm_z, ml_f, ml_z = [], [], [], []
     for truth, frf, start, ref in runs_5pct:
         assert ref.accepted and ref.final_cost < ref.initial_cost
+        # the model describes these data to within the noise: the adequacy guard holds no mode
+        assert ref.metadata["held_modes"] == () and max(ref.metadata["local_cost"]) < 2.0
         assert np.all(np.diff(ref.cost_history) <= 0)
         assert start.n_modes == ref.model.n_modes == 10
         _, f0, z0 = errors(start)
