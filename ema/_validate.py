@@ -22,11 +22,24 @@ def frozen_array(value: Any, *, dtype: Any, field: str, ndim: int | None = None)
         raise InputError("must be real; got complex values", field=field)
     if raw.dtype == object or raw.dtype.kind in "USV":
         raise InputError(f"must be numeric; got dtype {raw.dtype}", field=field)
-    array = np.array(raw, dtype=dtype, copy=True)
+    if raw.dtype == np.dtype(dtype) and _immutable(raw):
+        array = raw  # already read-only all the way down (e.g. a view of a frozen array): no copy
+    else:
+        array = np.array(raw, dtype=dtype, copy=True)
     if ndim is not None and array.ndim != ndim:
         raise InputError(f"must have {ndim} dimension(s); got shape {array.shape}", field=field)
     array.setflags(write=False)
     return array
+
+
+def _immutable(array: np.ndarray) -> bool:
+    """True if neither ``array`` nor any array it is a view of can be written."""
+    a: Any = array
+    while isinstance(a, np.ndarray):
+        if a.flags.writeable:
+            return False
+        a = a.base
+    return a is None or isinstance(a, (bytes,))
 
 
 def require_finite(array: np.ndarray, *, field: str) -> None:

@@ -141,8 +141,9 @@ class FRF:
                 raise InputError(f"coherence has shape {coherence.shape}; expected {expected}", field="coherence")
             if coherence.min() < -1e-9 or coherence.max() > 1 + 1e-9:
                 raise InputError(f"coherence must lie in [0, 1]; got {coherence.min():.3g} … {coherence.max():.3g}", field="coherence")
-            coherence = np.clip(coherence, 0.0, 1.0)
-            coherence.setflags(write=False)
+            if coherence.min() < 0.0 or coherence.max() > 1.0:
+                coherence = np.clip(coherence, 0.0, 1.0)
+                coherence.setflags(write=False)
         n_avg = None
         if self.n_averages is not None:
             n_avg = frozen_array(self.n_averages, dtype=int, field="n_averages", ndim=1)
@@ -220,10 +221,14 @@ class FRF:
                     f"band {lo}–{hi} Hz holds no spectral line; the axis covers {self.frequency[0]}–{self.frequency[-1]} Hz",
                     field="band",
                 )
-        take = np.ix_(oi, ii, fi)
+        # Contiguous selections (a band, all outputs or inputs) are taken as slices: views of
+        # the read-only arrays, which the new FRF keeps without a copy.
+        take = (_as_slice(oi), _as_slice(ii), _as_slice(fi))
+        if any(not isinstance(k, slice) for k in take):
+            take = np.ix_(oi, ii, fi)
         return replace(
             self,
-            frequency=self.frequency[fi],
+            frequency=self.frequency[_as_slice(fi)],
             data=self.data[take],
             outputs=tuple(self.outputs[i] for i in oi),
             inputs=tuple(self.inputs[i] for i in ii),
@@ -307,6 +312,13 @@ class FRF:
             f"FRF({self.quantity} [{self.unit}], {n_o} outputs × {n_i} inputs × {n_f} lines, "
             f"{f[0]:.4g}–{f[-1]:.4g} Hz step {step}{extra})"
         )
+
+
+def _as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """``index`` as a slice when it is a run of consecutive integers, else unchanged."""
+    if index.size and np.all(np.diff(index) == 1):
+        return slice(int(index[0]), int(index[-1]) + 1)
+    return index
 
 
 def _index(dofs: Sequence[DOF], dof: DOF | str, field: str) -> int:

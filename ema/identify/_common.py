@@ -8,7 +8,8 @@ inputs (the hammer DOFs), by reciprocity (DESIGN.md).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import functools
+from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -23,16 +24,36 @@ Weighting = Any  # Literal["none", "coherence"] or an array of weights
 
 @dataclass(frozen=True)
 class Oriented:
-    """An FRF set seen as ``(shape DOFs, references, lines)``."""
+    """An FRF set seen as ``(shape DOFs, references, lines)``.
+
+    ``noise_ratio`` and ``variance`` are computed on first use only: on large sets each is
+    as big as the data's real part, and most callers need neither.
+    """
 
     H: np.ndarray  # (n_d, n_k, n_f), in the FRF's own quantity
     frequency: np.ndarray
     dofs: tuple[DOF, ...]
     references: tuple[DOF, ...]
     reference_axis: Literal["outputs", "inputs"]
-    variance: np.ndarray | None  # (n_d, n_k, n_f) complex variance of H, or None
-    noise_ratio: np.ndarray | None  # (1 − γ²)/(γ² n_avg): variance over |H|², or None
+    coherence: np.ndarray | None  # (n_d, n_k, n_f) view of the FRF's coherence, or None
+    n_avg: Any  # averages broadcastable to H, or 1.0
     weight: np.ndarray | None  # (n_d, n_k, n_f) 1/σ weights, or None (unweighted)
+
+    @functools.cached_property
+    def noise_ratio(self) -> np.ndarray | None:
+        """(1 − γ²)/(γ² n_avg): variance over |H|², or None without coherence."""
+        return None if self.coherence is None else noise_ratio(self.coherence, self.n_avg)
+
+    @functools.cached_property
+    def variance(self) -> np.ndarray | None:
+        """(n_d, n_k, n_f) complex variance of H from the coherence, or None."""
+        ratio = self.noise_ratio
+        if ratio is None:
+            return None
+        var = np.abs(self.H)
+        np.square(var, out=var)
+        var *= ratio
+        return variance_floor(var, out=var)
 
 
 def reference_axis(frf: FRF, reference: ReferenceAxis) -> Literal["outputs", "inputs"]:
@@ -82,27 +103,31 @@ def orient(frf: FRF, reference: ReferenceAxis, weighting: Weighting = "none") ->
         dofs, refs = frf.outputs, frf.inputs
         coh = frf.coherence
         n_avg = None if frf.n_averages is None else frf.n_averages[None, :, None].astype(float)
-    variance = ratio = None
-    if coh is not None:
-        ratio = noise_ratio(coh, 1.0 if n_avg is None else n_avg)
-        variance = variance_floor(ratio * np.abs(H) ** 2)
-    weight = _weights(weighting, H.shape, variance, axis)
-    return Oriented(np.ascontiguousarray(H), frf.frequency, dofs, refs, axis, variance, ratio, weight)
+    n_avg = 1.0 if n_avg is None else n_avg
+    # H stays a view (transposed, or a band of the axis): those that need it contiguous copy it
+    data = Oriented(H, frf.frequency, dofs, refs, axis, coh, n_avg, None)
+    needs_variance = isinstance(weighting, str) and weighting == "coherence"
+    weight = _weights(weighting, H.shape, data.variance if needs_variance else None, axis)
+    return replace(data, weight=weight) if weight is not None else data
 
 
 def noise_ratio(coherence: np.ndarray, n_avg: Any) -> np.ndarray:
     """``var Ĥ / |H|² ≈ (1 − γ²) / (γ² n_avg)`` (Bendat & Piersol, *Random Data*, 4th ed.,
     §9.2.4: the normalised random error of an H1 estimate)."""
-    g2 = np.clip(coherence, 1e-6, 1.0)
-    return (1.0 - g2) / (g2 * n_avg)
+    ratio = np.clip(coherence, 1e-6, 1.0)
+    g2n = ratio * n_avg
+    np.subtract(1.0, ratio, out=ratio)
+    ratio /= g2n
+    return ratio
 
 
-def variance_floor(var: np.ndarray) -> np.ndarray:
+def variance_floor(var: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
     """Variance with a floor (1e-6 of the median) so that unit coherence does not give an
-    infinite weight."""
+    infinite weight (``out``: where to write it, e.g. ``var`` itself)."""
     positive = var[var > 0]
     floor = 1e-6 * float(np.median(positive)) if positive.size else 0.0
-    return np.maximum(var, floor)
+    del positive
+    return np.maximum(var, floor, out=out)
 
 
 def _weights(weighting: Weighting, shape: tuple[int, ...], variance: np.ndarray | None, axis: str) -> np.ndarray | None:

@@ -130,9 +130,11 @@ def _estimate_poles(
     dt = 1.0 / (2.0 * hi)
     theta = 2 * np.pi * freq * dt
 
-    # Weight per DOF and line (RMS over references); data scaled to unit RMS.
-    scale = float(np.sqrt(np.mean(np.abs(data.H) ** 2)))
-    H = data.H / scale
+    # Weight per DOF and line (RMS over references); data scaled to unit RMS, chunk by chunk
+    # below (no scaled copy of the whole set).
+    H = data.H
+    step = max(1, int(chunk_size))
+    scale = float(np.sqrt(sum(_sum_squares(H[a : a + step]) for a in range(0, n_d, step)) / H.size))
     if data.weight is None:
         w2 = None
     else:
@@ -143,16 +145,10 @@ def _estimate_poles(
 
     lags = np.arange(-(P - 1), P)
     E = np.exp(1j * np.outer(theta, lags))  # (n_f, 2P-1)
-    # t_n[i, j] = Re Σ_k e^{iθn} Σ_o w² conj(H_oi) H_oj
-    if w2 is None:
-        HH = np.einsum("oif,ojf->fij", H.conj(), H)
-    else:
-        HH = np.einsum("of,oif,ojf->fij", w2, H.conj(), H)
-    t_lag = np.real(np.einsum("fij,fn->nij", HH, E))  # (2P-1, m, m)
     idx = np.arange(P)
     diff = idx[:, None] - idx[None, :] + (P - 1)  # r - s shifted
-    T = t_lag[diff]  # (P, P, m, m) [r, s, i, j]
-    T = T.transpose(0, 2, 1, 3).reshape(P * m, P * m)
+    # HH[f, i, j] = Σ_o w² conj(H_oi) H_oj, summed over the chunks below
+    HH = np.zeros((n_f, m, m), dtype=complex)
 
     # R (shared when unweighted) and its Cholesky factor.
     def cholesky(c: np.ndarray) -> np.ndarray:
@@ -175,11 +171,13 @@ def _estimate_poles(
     leading = [np.zeros(((p + 1) * m, (p + 1) * m)) for p in range(P)]
     for start in range(0, n_d, max(1, int(chunk_size))):
         sl = slice(start, min(n_d, start + int(chunk_size)))
-        Hc = H[sl]
+        Hc = H[sl] / scale
         nc = Hc.shape[0]
         if w2 is None:
+            HH += np.einsum("oif,ojf->fij", Hc.conj(), Hc)
             s_lag = -np.real(Hc @ E)  # (nc, m, 2P-1)
         else:
+            HH += np.einsum("of,oif,ojf->fij", w2[sl], Hc.conj(), Hc)
             s_lag = -np.real((Hc * w2[sl][:, None, :]) @ E)
         S = s_lag[:, :, diff]  # (nc, m, P[r], P[s])
         S = S.transpose(0, 2, 3, 1).reshape(nc, P, P * m)  # [o, r, (s, j)]
@@ -198,6 +196,10 @@ def _estimate_poles(
             Q += g.T @ g
             k = (r + 1) * m
             leading[r] += Q[:k, :k]
+    # t_n[i, j] = Re Σ_k e^{iθn} HH[k, i, j]
+    t_lag = np.real(np.einsum("fij,fn->nij", HH, E))  # (2P-1, m, m)
+    T = t_lag[diff]  # (P, P, m, m) [r, s, i, j]
+    T = T.transpose(0, 2, 1, 3).reshape(P * m, P * m)
     t_assembly = time.perf_counter() - t0
 
     orders_out: list[int] = []
@@ -249,6 +251,12 @@ def _estimate_poles(
             "total_s": time.perf_counter() - t0,
         },
     )
+
+
+def _sum_squares(x: np.ndarray) -> float:
+    """``Σ |x|²`` without a full-size temporary (a chunk's contiguous copy at most)."""
+    x = np.ascontiguousarray(x)
+    return float(np.vdot(x, x).real)
 
 
 def _poles_of_order(
