@@ -10,7 +10,7 @@ Results come back in the order of the inputs, so serial and distributed runs com
 from __future__ import annotations
 
 import contextlib
-from typing import Any, Callable, Iterable, Iterator, Sequence
+from typing import Any, Callable, Iterable, Iterator, Mapping
 
 from ema.errors import InputError
 
@@ -40,22 +40,40 @@ def map_tasks(
     scheduler: str | None = None,
     workers: int = 2,
     progress: bool = False,
+    shared: Mapping[str, Any] | None = None,
+    client: Any = None,
 ) -> list[Any]:
-    """``[function(item) for item in items]``, serially (``scheduler=None``) or on Dask.
+    """``[function(item, **shared) for item in items]``, serially (``scheduler=None`` and no
+    ``client``) or on Dask: on ``client`` if given (kept open between calls), else on a client
+    made for this call from ``scheduler``.
 
-    ``function`` and the items must be picklable (module-level functions, plain data).
+    ``function`` and the items must be picklable (module-level functions, plain data);
+    ``shared`` holds the large arguments common to every task (a model, its cache): on Dask they
+    are sent to every worker once per call rather than once per task.
     """
     items = list(items)
-    if scheduler is None:
+    shared = dict(shared or {})
+    if scheduler is None and client is None:
         if progress:
             from tqdm.auto import tqdm
 
             items = tqdm(items, unit="task", leave=False, disable=None)
-        return [function(item) for item in items]
-    with dask_client(scheduler, workers=workers) as client:
-        futures = client.map(function, items, pure=False)
-        if progress:
-            from dask.distributed import progress as dask_progress
+        return [function(item, **shared) for item in items]
+    if client is None:
+        with dask_client(scheduler, workers=workers) as made:
+            return _on_dask(made, function, items, shared, progress)
+    return _on_dask(client, function, items, shared, progress)
 
-            dask_progress(futures)
+
+def _on_dask(client: Any, function: Callable[..., Any], items: list[Any], shared: dict[str, Any], progress: bool) -> list[Any]:
+    kwargs = {name: client.scatter(value, broadcast=True) for name, value in shared.items()}
+    futures = client.map(function, items, pure=False, **kwargs)
+    if progress:
+        from dask.distributed import progress as dask_progress
+
+        dask_progress(futures)
+    try:
         return client.gather(futures)
+    finally:
+        for f in kwargs.values():
+            f.release()

@@ -20,3 +20,20 @@ def test_serial_and_local_dask_agree():
     serial = map_tasks(_task, seeds)
     distributed = map_tasks(_task, seeds, scheduler="local", workers=2)
     assert serial == distributed and [s for s, _ in distributed] == seeds
+
+
+def _scaled(seed: int, *, matrix: np.ndarray) -> float:
+    return float(_task(seed)[1] * matrix.sum())
+
+
+def test_shared_arguments_reach_every_task_on_an_open_client():
+    pytest.importorskip("dask.distributed")
+    from correlation.distributed import dask_client
+
+    matrix = np.arange(12.0).reshape(3, 4)
+    serial = map_tasks(_scaled, range(5), shared={"matrix": matrix})
+    assert serial == [_task(k)[1] * 66.0 for k in range(5)]
+    with dask_client("local", workers=2) as client:
+        first = map_tasks(_scaled, range(5), shared={"matrix": matrix}, client=client)
+        second = map_tasks(_scaled, range(5), shared={"matrix": 2 * matrix}, client=client)  # the same client, new shared data
+    assert first == serial and second == [2 * v for v in serial]
