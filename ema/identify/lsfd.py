@@ -310,12 +310,16 @@ def _real_lstsq(Phi: np.ndarray, Y: np.ndarray, w: np.ndarray | None) -> np.ndar
         return X / scale[:, None]
     X = np.empty((A.shape[1], Y.shape[1]))
     eye = np.eye(A.shape[1])
-    for start in range(0, Y.shape[1], 32):
-        sl = slice(start, min(Y.shape[1], start + 32))
+    At = np.ascontiguousarray(A.T)
+    # Right-hand sides per chunk: the weighted copy of A (chunk, n_par, 2 n_eq) near 2e6 entries.
+    step = max(1, min(32, int(2e6 // max(1, A.size))))
+    for start in range(0, Y.shape[1], step):
+        sl = slice(start, min(Y.shape[1], start + step))
         W2 = np.hstack([w[sl], w[sl]]) ** 2  # (chunk, 2 n_eq)
         B = np.vstack([Y[:, sl].real, Y[:, sl].imag]).T  # (chunk, 2 n_eq)
-        N = np.einsum("ea,re,eb->rab", A, W2, A, optimize=True)
-        b = np.einsum("ea,re->ra", A, W2 * B, optimize=True)
+        AW = At[None] * W2[:, None, :]  # (chunk, n_par, 2 n_eq): Aᵀ diag(w²)
+        N = AW @ A  # one matrix product per right-hand side (BLAS), not an einsum loop
+        b = (W2 * B) @ A
         N = N + 1e-12 * (np.trace(N, axis1=1, axis2=2) / N.shape[1])[:, None, None] * eye
         X[:, sl] = np.linalg.solve(N, b[:, :, None])[:, :, 0].T
     return X / scale[:, None]

@@ -472,68 +472,115 @@ def _reduced_normal_equations(
 
     Global parameters, in order: Re λ (n), Im λ (n), Re l (free entries), Im l (free
     entries). Local (per DOF): Re ψ (n), Im ψ (n), LR (m), UR (m).
+
+    Every Jacobian column of a DOF/reference pair (d, k) is ``α X + β Y`` with ``X, Y``
+    two of the frequency functions ``B = [q g², q ḡ², q g, q ḡ, q/s², q]`` (``g = 1/(s − λ)``,
+    the same for every pair) and complex coefficients that depend on the pair only
+    (``α = A_dki`` for ``Re λ_i``, ``ψ_di`` for ``Re l_ki``, ``l_ki`` for ``Re ψ_di`` …). So
+    the pair's real Gram matrix ``Re(J̃ᴴJ̃)`` (``J̃ = wJ``) follows from the weighted Gram
+    matrix of ``B``, ``K_dk = Bᴴ diag(w²_dk) B``, and all the ``K_dk`` are one product
+    ``W² (pairs × f) · E (f × nb²)`` with ``E_f = conj(B_f) B_fᵀ``: one matrix product
+    instead of a dense Jacobian per pair, whose participation columns are mostly zero.
     """
     n_d, m, n_f = H.shape
     n = lam.size
-    g = 1.0 / (s[None, :] - lam[:, None])  # (n, f)
-    gc = 1.0 / (s[None, :] - np.conj(lam)[:, None])
+    g = 1.0 / (s[:, None] - lam[None, :])  # (f, n)
+    gc = 1.0 / (s[:, None] - np.conj(lam)[None, :])
+    basis = [q[:, None] * g**2, q[:, None] * gc**2, q[:, None] * g, q[:, None] * gc]
+    if use_lr:
+        basis.append((q / s**2)[:, None])
+    if use_ur:
+        basis.append(q[:, None].astype(complex))
+    B = np.concatenate(basis, axis=1)  # (f, nb)
+    nb = B.shape[1]
     mask = _free_mask(m, n, fixed)
     kf = int(mask.sum())
     n_g = 2 * n + 2 * kf
-    # Local Jacobian columns, the same for every DOF up to the weights: (m, f, n_l).
-    dpa = q[None, :, None] * (part[:, None, :] * g.T[None] + part.conj()[:, None, :] * gc.T[None])
-    dpb = q[None, :, None] * 1j * (part[:, None, :] * g.T[None] - part.conj()[:, None, :] * gc.T[None])
-    loc = [dpa, dpb]
-    eye = np.eye(m)
-    if use_lr:
-        loc.append((q / s**2)[None, :, None] * eye[:, None, :])
-    if use_ur:
-        loc.append(q[None, :, None] * eye[:, None, :].astype(complex))
-    Jl0 = np.concatenate(loc, axis=2)  # (m, f, n_l)
-    n_l = Jl0.shape[2]
+    n_res = int(use_lr) + int(use_ur)
+    n_l = 2 * n + m * n_res
+    T = n_g + n_l  # per-DOF parameters; index T collects the fixed participation entries
+    # Columns of a pair: Re λ, Re l_k, Re ψ (n each), LR, UR (the "base" columns α X + β Y),
+    # then Im λ, Im l_k, Im ψ (i(α X − β Y), the same X, Y, α, β as their Re columns).
+    i_n = np.arange(n)
+    X = np.concatenate([i_n, 2 * n + i_n, 2 * n + i_n, 4 * n + np.arange(n_res)])
+    Y = np.concatenate([n + i_n, 3 * n + i_n, 3 * n + i_n, 4 * n + np.arange(n_res)])
+    n_b = X.size  # 3n + n_res
+    n_c = n_b + 3 * n
+    pos = np.full((m, n), -1)
+    pos[mask] = np.arange(kf)  # position of each free participation entry (row-major, as in _apply)
+    target = np.empty((m, n_c), dtype=int)
+    for k in range(m):
+        re_l = np.where(pos[k] >= 0, 2 * n + pos[k], T)
+        im_l = np.where(pos[k] >= 0, 2 * n + kf + pos[k], T)
+        res = [n_g + 2 * n + j * m + k for j in range(n_res)]
+        target[k] = np.concatenate([i_n, re_l, n_g + i_n, res, n + i_n, im_l, n_g + n + i_n])
+    flat = (target[:, :, None] * (T + 1) + target[:, None, :]).reshape(m, n_c * n_c)
+    # E chunks over frequency, at most ~3e6 complex entries each.
+    f_chunk = max(1, int(3e6 // (nb * nb)))
+    f_slices = [slice(a, min(n_f, a + f_chunk)) for a in range(0, n_f, f_chunk)]
+
+    def e_of(fs: slice) -> np.ndarray:
+        Bf = B[fs]
+        return np.ascontiguousarray((Bf.conj()[:, :, None] * Bf[:, None, :]).reshape(Bf.shape[0], nb * nb)).view(float)
+
+    E_all = e_of(f_slices[0]) if len(f_slices) == 1 else None
     S = np.zeros((n_g, n_g))
     grad = np.zeros(n_g)
-    # Keep the chunk's Jacobian near 3e6 complex entries (~50 MB) whatever the set's size.
-    chunk = max(1, min(int(chunk_size), int(3e6 // max(1, m * n_f * n_g))))
+    # Chunk of DOFs: the gathered Gram matrices (c m, nb, n_c) and (c m, n_c, n_c) near 3e6 entries.
+    chunk = max(1, min(int(chunk_size), int(3e6 // max(1, m * n_b * max(nb, n_b)))))
     for start in range(0, n_d, chunk):
         sl = slice(start, min(n_d, start + chunk))
         c = sl.stop - sl.start
-        ps = psi[sl]  # (c, n)
-        A = ps[:, None, :] * part[None, :, :]  # (c, m, n)
-        # Derivatives w.r.t. poles: (c, m, f, n)
-        t1 = A[:, :, None, :] * (g.T**2)[None, None]
-        t2 = A.conj()[:, :, None, :] * (gc.T**2)[None, None]
-        dre_l = q[None, None, :, None] * (t1 + t2)
-        dim_l = q[None, None, :, None] * 1j * (t1 - t2)
-        # Derivatives w.r.t. participation l_kn (only at reference k): (c, f, n)
-        pa = q[None, :, None] * (ps[:, None, :] * g.T[None] + ps.conj()[:, None, :] * gc.T[None])
-        pb = q[None, :, None] * 1j * (ps[:, None, :] * g.T[None] - ps.conj()[:, None, :] * gc.T[None])
-        Jg = np.zeros((c, m, n_f, n_g), dtype=complex)
-        Jg[..., :n] = dre_l
-        Jg[..., n : 2 * n] = dim_l
-        col = 2 * n
-        for kk, nn in zip(*np.nonzero(mask)):
-            Jg[:, kk, :, col] = pa[:, :, nn]
-            Jg[:, kk, :, col + kf] = pb[:, :, nn]
-            col += 1
-        wc = w[sl]  # (c, m, f)
-        Hm = evaluate(s, lam, ps, part, LR[sl] if use_lr else None, UR[sl] if use_ur else None, q)
-        r = wc * (H[sl] - Hm)  # (c, m, f)
-        Jg = Jg * wc[..., None]
-        Jl = Jl0[None] * wc[..., None]  # (c, m, f, n_l)
-        # Real stacking: Σ over (m, f) of Re(conj(a) b) equals the real-stacked inner product.
-        Jg2 = Jg.reshape(c, m * n_f, n_g)
-        Jl2 = Jl.reshape(c, m * n_f, n_l)
-        r2 = r.reshape(c, m * n_f)
-        Agg = np.real(np.einsum("cea,ceb->ab", Jg2.conj(), Jg2, optimize=True))
-        Alg = np.real(np.einsum("cea,ceb->cab", Jl2.conj(), Jg2, optimize=True))
-        All = np.real(np.einsum("cea,ceb->cab", Jl2.conj(), Jl2, optimize=True))
-        bg = np.real(np.einsum("cea,ce->a", Jg2.conj(), r2, optimize=True))
-        bl = np.real(np.einsum("cea,ce->ca", Jl2.conj(), r2, optimize=True))
+        P = c * m
+        wc = w[sl].reshape(P, n_f)
+        Hm = evaluate(s, lam, psi[sl], part, LR[sl] if use_lr else None, UR[sl] if use_ur else None, q)
+        rw = (wc * wc) * (H[sl] - Hm).reshape(P, n_f)  # w² (H − Ĥ)
+        W2 = wc * wc
+        Kr = np.zeros((P, 2 * nb * nb))
+        for fs in f_slices:
+            Kr += W2[:, fs] @ (E_all if E_all is not None else e_of(fs))
+        K = Kr.view(complex).reshape(P, nb, nb)  # K[p] = Bᴴ diag(w²_p) B
+        z = rw @ B.conj()  # (P, nb): Bᴴ w² (H − Ĥ)
+        # Coefficients of the pair's columns on X and on Y: (P, n_c).
+        ps = np.repeat(psi[sl], m, axis=0)  # (P, n): ψ_d for pair (d, k)
+        lk = np.tile(part, (c, 1))  # (P, n): l_k for pair (d, k)
+        A = ps * lk
+        # β = conj α for the families, 0 for the residual terms (a single function each).
+        a = np.concatenate([A, ps, lk, np.ones((P, n_res))], axis=1)  # (P, n_b)
+        b = np.concatenate([A.conj(), ps.conj(), lk.conj(), np.zeros((P, n_res))], axis=1)
+        KXa = K[:, :, X] * a[:, None, :]  # (P, nb, n_b)
+        KYb = K[:, :, Y] * b[:, None, :]
+        ac, bc = a.conj()[:, :, None], b.conj()[:, :, None]
+        Pm = ac * KXa[:, X, :]  # ᾱ_i α_j K[X_i, X_j]
+        Rm = ac * KYb[:, X, :]  # ᾱ_i β_j K[X_i, Y_j]
+        Sm = bc * KXa[:, Y, :]  # β̄_i α_j K[Y_i, X_j]
+        Qm = bc * KYb[:, Y, :]  # β̄_i β_j K[Y_i, Y_j]
+        # Re⟨u, v⟩ for u, v ∈ {αX + βY, i(αX − βY)}:
+        G = np.empty((P, n_c, n_c))
+        h = 3 * n
+        G[:, :n_b, :n_b] = np.real(Pm + Qm + Rm + Sm)
+        G[:, :n_b, n_b:] = -np.imag((Pm + Sm) - (Qm + Rm))[:, :, :h]
+        G[:, n_b:, :n_b] = np.imag((Pm + Rm) - (Qm + Sm))[:, :h, :]
+        G[:, n_b:, n_b:] = np.real((Pm + Qm) - (Rm + Sm))[:, :h, :h]
+        za, zb = z[:, X], z[:, Y]
+        zc = np.concatenate([np.real(a.conj() * za + b.conj() * zb), np.imag(a.conj() * za - b.conj() * zb)[:, :h]], axis=1)
+        G = G.reshape(c, m, n_c, n_c)
+        zc = zc.reshape(c, m, n_c)
+        M = np.zeros((c, (T + 1) * (T + 1)))
+        v = np.zeros((c, T + 1))
+        for k in range(m):
+            M[:, flat[k]] += G[:, k].reshape(c, n_c * n_c)
+            v[:, target[k]] += zc[:, k]
+        M = M.reshape(c, T + 1, T + 1)
+        Agg = M[:, :n_g, :n_g].sum(axis=0)
+        Alg = M[:, n_g:T, :n_g]
+        All = M[:, n_g:T, n_g:T]
+        bg = v[:, :n_g].sum(axis=0)
+        bl = v[:, n_g:T]
         All = All + 1e-12 * (np.trace(All, axis1=1, axis2=2) / n_l)[:, None, None] * np.eye(n_l)
-        X = np.linalg.solve(All, np.concatenate([Alg, bl[:, :, None]], axis=2))  # (c, n_l, n_g+1)
-        S += Agg - np.einsum("cla,clb->ab", Alg, X[:, :, :n_g])
-        grad += bg - np.einsum("cla,cl->a", Alg, X[:, :, n_g])
+        Xs = np.linalg.solve(All, np.concatenate([Alg, bl[:, :, None]], axis=2))  # (c, n_l, n_g+1)
+        S += Agg - Alg.reshape(c * n_l, n_g).T @ Xs[:, :, :n_g].reshape(c * n_l, n_g)
+        grad += bg - Alg.reshape(c * n_l, n_g).T @ Xs[:, :, n_g].reshape(c * n_l)
     return S, grad
 
 
