@@ -515,6 +515,8 @@ def _reduced_normal_equations(
         res = [n_g + 2 * n + j * m + k for j in range(n_res)]
         target[k] = np.concatenate([i_n, re_l, n_g + i_n, res, n + i_n, im_l, n_g + n + i_n])
     flat = (target[:, :, None] * (T + 1) + target[:, None, :]).reshape(m, n_c * n_c)
+    loc = np.concatenate([2 * n + i_n, 3 * n + np.arange(n_res), n_b + 2 * n + i_n])  # local columns of a pair
+    flat_loc = ((target[:, loc] - n_g)[:, :, None] * (T + 1) + target[:, None, :]).reshape(m, loc.size * n_c)
     # E chunks over frequency, at most ~3e6 complex entries each.
     f_chunk = max(1, int(3e6 // (nb * nb)))
     f_slices = [slice(a, min(n_f, a + f_chunk)) for a in range(0, n_f, f_chunk)]
@@ -566,15 +568,18 @@ def _reduced_normal_equations(
         zc = np.concatenate([np.real(a.conj() * za + b.conj() * zb), np.imag(a.conj() * za - b.conj() * zb)[:, :h]], axis=1)
         G = G.reshape(c, m, n_c, n_c)
         zc = zc.reshape(c, m, n_c)
-        M = np.zeros((c, (T + 1) * (T + 1)))
+        # Global rows summed over the chunk's DOFs before they are placed; local rows per DOF.
+        Mg = np.zeros((T + 1) * (T + 1))
+        Ml = np.zeros((c, n_l * (T + 1)))
         v = np.zeros((c, T + 1))
         for k in range(m):
-            M[:, flat[k]] += G[:, k].reshape(c, n_c * n_c)
+            Mg[flat[k]] += G[:, k].sum(axis=0).reshape(n_c * n_c)
+            Ml[:, flat_loc[k]] += G[:, k][:, loc, :].reshape(c, loc.size * n_c)
             v[:, target[k]] += zc[:, k]
-        M = M.reshape(c, T + 1, T + 1)
-        Agg = M[:, :n_g, :n_g].sum(axis=0)
-        Alg = M[:, n_g:T, :n_g]
-        All = M[:, n_g:T, n_g:T]
+        Agg = Mg.reshape(T + 1, T + 1)[:n_g, :n_g]
+        Ml = Ml.reshape(c, n_l, T + 1)
+        Alg = Ml[:, :, :n_g]
+        All = Ml[:, :, n_g:T]
         bg = v[:, :n_g].sum(axis=0)
         bl = v[:, n_g:T]
         All = All + 1e-12 * (np.trace(All, axis1=1, axis2=2) / n_l)[:, None, None] * np.eye(n_l)
