@@ -271,6 +271,26 @@ def scaling(max_order: int, repeat: int) -> dict:
     return res
 
 
+def time_mlmm(frf, repeat: int) -> dict:
+    """MLMM (``refine_model``) on the identification of ``modalcorr run`` (0–50 Hz, PolyMAX to
+    order 80, automatic selection, LSFD), best of ``repeat``; and the start's time."""
+    from ema.identify import fit_shapes, refine_model
+
+    t0 = time.perf_counter()
+    sel = select_poles(estimate_poles(frf, max_order=80, band=(0.0, 50.0)))
+    start = fit_shapes(frf, sel).model
+    t_start = time.perf_counter() - t0
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        ref = refine_model(frf, start)
+        best = min(best, time.perf_counter() - t0)
+    print(f"\n== MLMM on 0–50 Hz, {start.n_modes} modes ==")
+    print(f"PolyMAX + selection + LSFD {t_start:.3f} s; MLMM (refine_model) {best:.3f} s, "
+          f"{len(ref.metadata['held_modes'])} of {start.n_modes} modes held, {ref.iterations} iterations")
+    return {"start_s": t_start, "mlmm_s": best, "n_modes": start.n_modes, "held": len(ref.metadata["held_modes"])}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--max-order", type=int, default=100)
@@ -300,6 +320,7 @@ def main() -> None:
     for f_max in (40.0, 200.0):
         results["bands"].append(compare(frf_all, tf, tz, f_max, max_order, args.repeat, with_peer and not (args.quick and f_max > 40)))
     results["sanity"] = sanity(with_peer)
+    results["mlmm"] = time_mlmm(frf_all, 1 if args.quick else args.repeat)
     results["scaling"] = scaling(max_order, 1 if args.quick else args.repeat)
     first = results["bands"][0]
     summary = {
@@ -315,6 +336,8 @@ def main() -> None:
         "peer_max_freq_err_pct": first.get("peer_max_freq_err_pct"),
         "ours_max_damp_err_pct": first["ours_max_damp_err_pct"],
         "peer_max_damp_err_pct": first.get("peer_max_damp_err_pct"),
+        "mlmm_s": results["mlmm"]["mlmm_s"],
+        "mlmm_start_s": results["mlmm"]["start_s"],
         "band_200hz": {k: v for k, v in results["bands"][1].items() if k.endswith(("_s", "_pct", "speedup", "n_modes", "n_lines", "_found"))},
         "noise_free_check": results["sanity"],
         "scaling_frf_counts": results["scaling"]["frf_counts"],
