@@ -1,4 +1,4 @@
-"""``modalcorr diagnose TESTDIR [--model FILE] [--json] [--out DIR]``: the sim-to-real gap diagnosis.
+"""``modalcorr diagnose TESTDIR [--model FILE] [--json] [--out DIR] [--band LO HI] [--max-effects K]``: the sim-to-real gap diagnosis.
 
 Reads only the test folder (time records, geometry, ``setup.json``) and the nominal model,
 estimates the FRFs (H1), identifies the modes (PolyMAX, LSFD, MLMM), correlates and diagnoses
@@ -35,6 +35,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--out", metavar="DIR", type=Path, default=None, help="output folder (default modalcorr-out/diagnose/<TESTDIR name>)")
     p.add_argument("--band", nargs=2, type=float, default=None, metavar=("LO", "HI"), help="band of the diagnosis, Hz (default 3 spectral lines to 40 Hz)")
     p.add_argument("--sensor-mass", type=float, default=None, metavar="KG", help="accelerometer mass where setup.json gives none (default 0.0105)")
+    p.add_argument("--max-effects", type=int, default=None, metavar="K", help="most effects the stepwise selection takes (default 3)")
     p.add_argument("--no-figures", action="store_true", help="do not draw the figures")
     p.set_defaults(handler=run)
 
@@ -102,7 +103,15 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f"setup.json is not valid JSON: {err}", file=str(setup_path)) from err
     model = load_model(args.model, config=config)
     progress = (lambda msg: None) if args.json else (lambda msg: log.info("diagnose: %s", msg))
-    diagnosis = diagnose_folder(folder, model=model, band_hz=tuple(args.band) if args.band else None, sensor_mass=args.sensor_mass, progress=progress)
+    settings = None
+    if args.max_effects is not None:
+        from correlation.diagnose import SelectionSettings
+
+        if args.max_effects < 1:
+            raise InputError(f"--max-effects must be >= 1; got {args.max_effects}", field="max_effects")
+        settings = SelectionSettings(max_effects=args.max_effects)
+    diagnosis = diagnose_folder(folder, model=model, band_hz=tuple(args.band) if args.band else None, sensor_mass=args.sensor_mass, settings=settings,
+                                progress=progress)
     out = args.out or Path("modalcorr-out") / "diagnose" / folder.resolve().name
     geometry = None
     if (folder / "geometry.uff").is_file():

@@ -9,18 +9,46 @@ at once): the honest verdict is "unexplained", with the three nearest effects na
 
 from __future__ import annotations
 
+import contextlib
+import io
+import json
+
 import pytest
 
-from correlation.diagnose import diagnose_folder
+from correlation.cli import main
 from correlation.virtual.campaign import load_campaign
 from correlation.virtual.simulate import simulate_campaign
 
 
 @pytest.fixture(scope="module")
-def lab_diagnosis(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("lab") / "rollo_lab"
+def lab_run(tmp_path_factory):
+    # through the command line, as a lab would run it: `modalcorr diagnose TESTDIR --json`
+    root = tmp_path_factory.mktemp("lab")
+    folder = root / "rollo_lab"
     simulate_campaign(load_campaign(), folder, progress=False)
-    return diagnose_folder(folder).to_dict()
+    out = root / "out"
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        code = main(["diagnose", str(folder), "--json", "--out", str(out)])
+    assert code == 0
+    return json.loads(buf.getvalue()), out
+
+
+@pytest.fixture(scope="module")
+def lab_diagnosis(lab_run):
+    return lab_run[0]
+
+
+def test_command_writes_summary_json_tables_and_figures(lab_run):
+    result, out = lab_run
+    assert {"where", "effects", "gap"} <= set(result)
+    assert result["where"]["regions"] and result["where"]["modes"]
+    for e in result["effects"]:
+        assert {"type", "region", "value", "uncertainty", "score", "selected"} <= set(e)
+    assert json.loads((out / "diagnosis.json").read_text()) == result
+    assert "verdict:" in (out / "summary.txt").read_text()
+    for name in ("figures/gap_per_mode.png", "figures/gap_per_region.png", "tables/modes_before.csv", "tables/effects.csv"):
+        assert (out / name).stat().st_size > 0, name
 
 
 def _named(result):

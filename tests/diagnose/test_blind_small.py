@@ -1,0 +1,44 @@
+"""A small blind suite, scored against the sealed truth: four campaigns of suite seed 3 (neither
+the calibration seed 1 nor the evaluation seed 2 of docs/diagnosis.md), one of each kind — a
+null case, one effect, two effects, an effect outside the library — simulated, diagnosed from
+the test folder only, then scored. It can fail: each figure is the issue's target applied to
+these few cases (docs/diagnosis.md gives the full suite's)."""
+
+from __future__ import annotations
+
+import pytest
+
+from correlation.diagnose.blind import BlindTask, run_suite, score_suite
+
+KINDS = ("null", "single", "double", "out_of_library")
+
+
+@pytest.fixture(scope="module")
+def suite(tmp_path_factory):
+    work = tmp_path_factory.mktemp("blind")
+    results = run_suite([BlindTask(3, k, str(work), kind=kind) for k, kind in enumerate(KINDS)])
+    return {s.kind: (s, r) for s, r in results}, score_suite([s for s, _ in results])
+
+
+def test_the_truth_stays_sealed(suite):
+    cases, _ = suite
+    for score, result in cases.values():
+        # the diagnosis read the test folder only: its record names no truth file
+        assert "truth" not in str(result["identification"]["folder"])
+
+
+def test_small_blind_suite_meets_the_targets(suite):
+    cases, total = suite
+    null, _ = cases["null"]
+    single, _ = cases["single"]
+    double, _ = cases["double"]
+    ool, _ = cases["out_of_library"]
+    assert not null.false_alarm, null.detail
+    assert single.top1, single.detail
+    assert double.both, double.detail
+    assert ool.flagged or ool.verdict == "no significant gap", ool.detail
+    # fitted sizes within 20 % of the truth; the gap shrinks by at least 80 %, also held out
+    assert total.size_err_median is not None and total.size_err_median <= 0.2
+    assert all(e <= 0.2 for e in single.size_errors + double.size_errors)
+    assert total.shrink_median is not None and total.shrink_median >= 0.8
+    assert total.shrink_held_out_median is None or total.shrink_held_out_median >= 0.8
