@@ -36,7 +36,7 @@ def test_small_blind_suite_meets_the_targets(suite):
     assert not null.false_alarm, null.detail
     assert single.top1, single.detail
     assert double.both, double.detail
-    assert ool.flagged or ool.verdict == "no significant gap", ool.detail
+    assert ool.flagged, ool.detail
     # fitted sizes within 20 % of the truth; the gap shrinks by at least 80 %, also held out
     assert total.size_err_median is not None and total.size_err_median <= 0.2
     assert all(e <= 0.2 for e in single.size_errors + double.size_errors)
