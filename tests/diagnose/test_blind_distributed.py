@@ -4,25 +4,52 @@ through :func:`correlation.distributed.map_tasks`."""
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from correlation.diagnose.blind import BlindTask, run_suite
 
 
+def _differences(a, b, path="", out=None):
+    """Where two results differ: anything but floats exactly, floats to 1e-9 relative (the
+    processes' BLAS may order a sum differently; everything else is the same arithmetic)."""
+    out = [] if out is None else out
+    if isinstance(a, dict) and isinstance(b, dict):
+        if set(a) != set(b):
+            out.append(f"{path}: keys {sorted(set(a) ^ set(b))}")
+        for k in set(a) & set(b):
+            _differences(a[k], b[k], f"{path}.{k}", out)
+    elif isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        if len(a) != len(b):
+            out.append(f"{path}: lengths {len(a)} != {len(b)}")
+        for k, (x, y) in enumerate(zip(a, b)):
+            _differences(x, y, f"{path}[{k}]", out)
+    elif isinstance(a, float) and isinstance(b, float):
+        if not (a == b or (math.isnan(a) and math.isnan(b)) or math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)):
+            out.append(f"{path}: {a!r} != {b!r}")
+    elif a != b:
+        out.append(f"{path}: {a!r} != {b!r}")
+    return out
+
+
 def _comparable(score, result):
     s = {k: v for k, v in score.__dict__.items() if k != "seconds"}
     r = {k: v for k, v in result.items() if k != "timings_s"}
-    return s, r
+    r["identification"] = {k: v for k, v in r["identification"].items() if k != "folder"}
+    return {"score": s, "result": r}
 
 
 def test_dask_and_serial_blind_runs_agree(tmp_path):
     pytest.importorskip("dask.distributed")
-    # two tiny cases of suite 5: a null case and a single-effect case
-    # (the same work folder for both runs: a case's folder is removed once it is diagnosed)
-    tasks = [BlindTask(5, 0, str(tmp_path), kind="null"), BlindTask(5, 1, str(tmp_path), kind="single")]
-    serial = run_suite(tasks)
-    distributed = run_suite(tasks, scheduler="local", workers=2)
-    assert len(serial) == len(distributed) == 2
-    for (s1, r1), (s2, r2) in zip(serial, distributed):
-        assert _comparable(s1, r1) == _comparable(s2, r2)
+    # two tiny cases of suite 5: a null case and a single-effect case, each run in its own folder
+    def tasks(where):
+        return [BlindTask(5, 0, str(tmp_path / where), kind="null"), BlindTask(5, 1, str(tmp_path / where), kind="single")]
+
+    serial = run_suite(tasks("serial"))
+    distributed = run_suite(tasks("dask"), scheduler="local", workers=2)
     assert [s.kind for s, _ in distributed] == ["null", "single"]
+    for (s1, r1), (s2, r2) in zip(serial, distributed):
+        assert s1.verdict == s2.verdict and s1.found == s2.found
+        diff = _differences(_comparable(s1, r1), _comparable(s2, r2))
+        assert not diff, diff[:10]
