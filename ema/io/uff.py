@@ -709,7 +709,21 @@ def _write_uff(target: str | os.PathLike[str], sets: Sequence[dict]) -> None:
                     raise InputError(f"pyuff cannot write dataset {dset.get('type')}: {err}", file=target, record=k) from err
                 with open(piece, "rb") as src:
                     shutil.copyfileobj(src, out)
+                # pyuff writes a binary 58b set's closing '    -1' through a file handle it
+                # leaves to the garbage collector: where a frame outlives the call (a sampling
+                # profiler such as a Dask worker's holds them), the line is not flushed yet
+                if not _ends_with_delimiter(piece):
+                    out.write(b"    -1\n")
                 piece.unlink()
+
+
+def _ends_with_delimiter(path: Path) -> bool:
+    with open(path, "rb") as fh:
+        fh.seek(0, os.SEEK_END)
+        size = fh.tell()
+        fh.seek(max(0, size - 8))
+        tail = fh.read()
+        return tail.endswith(b"    -1\n") or tail.endswith(b"    -1\r\n")
 
 
 def _dset58(

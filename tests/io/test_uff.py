@@ -240,3 +240,22 @@ def test_failed_write_leaves_existing_file_untouched(tmp_path):
         uff.write_shapes(path, rot)
     assert path.read_bytes() == before and hits
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f.uff"]
+
+
+def test_binary_time_records_keep_their_closing_line_when_frames_outlive_the_call(tmp_path):
+    # pyuff leaves the handle of a 58b set's closing '    -1' to the garbage collector; a
+    # sampling profiler (a Dask worker's) that holds the frames kept it unflushed, and a record
+    # ran into the next (seen as a hit with a channel missing)
+    import sys
+
+    held = []
+    hits = sample_hits(n_hits=2)
+    path = tmp_path / "t.uff"
+    sys.setprofile(lambda frame, event, arg: held.append(frame) if event == "return" else None)
+    try:
+        uff.write_time(path, hits, binary=True)
+    finally:
+        sys.setprofile(None)
+    back = uff.read_time(path)
+    assert len(back) == 2 and all(a.outputs == b.outputs for a, b in zip(back, hits))
+    assert path.read_bytes().count(b"    -1\n") == 2 * (2 + 2 * (1 + len(hits[0].outputs)))
