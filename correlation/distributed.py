@@ -66,7 +66,8 @@ def map_tasks(
 
 
 def _on_dask(client: Any, function: Callable[..., Any], items: list[Any], shared: dict[str, Any], progress: bool) -> list[Any]:
-    kwargs = {name: client.scatter(value, broadcast=True) for name, value in shared.items()}
+    # each value scattered whole (a list or dict given to scatter alone would go element-wise)
+    kwargs = {name: client.scatter([value], broadcast=True)[0] for name, value in shared.items()}
     futures = client.map(function, items, pure=False, **kwargs)
     if progress:
         from dask.distributed import progress as dask_progress

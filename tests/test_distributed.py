@@ -22,8 +22,8 @@ def test_serial_and_local_dask_agree():
     assert serial == distributed and [s for s, _ in distributed] == seeds
 
 
-def _scaled(seed: int, *, matrix: np.ndarray) -> float:
-    return float(_task(seed)[1] * matrix.sum())
+def _scaled(seed: int, *, matrix: np.ndarray, extra: tuple = ()) -> float:
+    return float(_task(seed)[1] * matrix.sum()) + len(extra)
 
 
 def test_shared_arguments_reach_every_task_on_an_open_client():
@@ -36,4 +36,7 @@ def test_shared_arguments_reach_every_task_on_an_open_client():
     with dask_client("local", workers=2) as client:
         first = map_tasks(_scaled, range(5), shared={"matrix": matrix}, client=client)
         second = map_tasks(_scaled, range(5), shared={"matrix": 2 * matrix}, client=client)  # the same client, new shared data
+        empty = map_tasks(_scaled, range(2), shared={"matrix": matrix, "extra": ()}, client=client)  # a sequence goes whole
+        pair = map_tasks(_scaled, range(2), shared={"matrix": matrix, "extra": ("a", "b")}, client=client)
     assert first == serial and second == [2 * v for v in serial]
+    assert empty == serial[:2] and pair == [v + 2 for v in serial[:2]]
