@@ -66,8 +66,9 @@ def map_tasks(
 
 
 def _on_dask(client: Any, function: Callable[..., Any], items: list[Any], shared: dict[str, Any], progress: bool) -> list[Any]:
-    # each value scattered whole (a list or dict given to scatter alone would go element-wise)
-    kwargs = {name: client.scatter([value], broadcast=True)[0] for name, value in shared.items()}
+    # each value scattered whole (a list or dict given to scatter alone would go element-wise),
+    # under a key of its own (equal data scattered by a later call must not share a released key)
+    kwargs = {name: client.scatter([value], broadcast=True, hash=False)[0] for name, value in shared.items()}
     futures = client.map(function, items, pure=False, **kwargs)
     if progress:
         from dask.distributed import progress as dask_progress
