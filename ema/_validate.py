@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copyreg
 from types import MappingProxyType
 from typing import Any, Mapping
 
@@ -48,6 +49,14 @@ def require_finite(array: np.ndarray, *, field: str) -> None:
     if bad.any():
         index = tuple(int(i) for i in np.argwhere(bad)[0])
         raise InputError(f"holds NaN or Inf (first at index {index})", field=field)
+
+
+def _pickle_mappingproxy(m: MappingProxyType) -> tuple:
+    return MappingProxyType, (dict(m),)
+
+
+# read-only mappings pickle as copies (so that the containers travel to Dask workers)
+copyreg.pickle(MappingProxyType, _pickle_mappingproxy)
 
 
 def frozen_mapping(value: Mapping[str, Any] | None) -> Mapping[str, Any]:

@@ -37,6 +37,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--sensor-mass", type=float, default=None, metavar="KG", help="accelerometer mass where setup.json gives none (default 0.0105)")
     p.add_argument("--max-effects", type=int, default=None, metavar="K", help="most effects the stepwise selection takes (default 3)")
     p.add_argument("--no-figures", action="store_true", help="do not draw the figures")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run the candidate fits on Dask: 'local' (a local cluster) or a scheduler address (default: this process)")
+    p.add_argument("--workers", type=int, default=2, metavar="K", help="processes of the local Dask cluster (default 2)")
     p.set_defaults(handler=run)
 
 
@@ -111,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f"--max-effects must be >= 1; got {args.max_effects}", field="max_effects")
         settings = SelectionSettings(max_effects=args.max_effects)
     diagnosis = diagnose_folder(folder, model=model, band_hz=tuple(args.band) if args.band else None, sensor_mass=args.sensor_mass, settings=settings,
-                                progress=progress)
+                                progress=progress, scheduler=args.scheduler, workers=args.workers)
     out = args.out or Path("modalcorr-out") / "diagnose" / folder.resolve().name
     geometry = None
     if (folder / "geometry.uff").is_file():

@@ -20,6 +20,7 @@ only the test files and the nominal model. ``to_dict()`` is the JSON contract of
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -29,6 +30,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from ema import DOF, ModalModel
+from correlation.distributed import dask_client
 from ema.errors import InputError
 
 from .candidates import Candidate, Engine, Fit, candidate_library, fit_effects, pair_prediction
@@ -326,6 +328,7 @@ def diagnose(
     cache: dict | None = None,
     progress: Callable[[str], None] | None = None,
     identification: Mapping[str, Any] | None = None,
+    client: Any = None,
 ) -> Diagnosis:
     """Diagnose the gap between identified test modes and a nominal FE model.
 
@@ -355,6 +358,9 @@ def diagnose(
         Re-fit the selected effects without every third paired mode and report the gap on those.
     cache
         Model-side cache shared between calls with the same nominal model (variants, Ritz spaces).
+    client
+        A Dask client (:func:`correlation.distributed.dask_client`): the candidate fits of each
+        selection step run on its workers; the diagnosis is that of the serial run.
     """
     from correlation.compare.geometry import map_dofs
     from correlation.fe.damped import serial_blas
@@ -389,7 +395,7 @@ def diagnose(
             notes.append(f"the test covers {obs.n_modes} modes at {len(obs.dofs)} DOFs: too few to tell effects apart "
                          f"(at least {MIN_MODES} modes and {MIN_DOFS} DOFs); the candidates' ranking below is not a diagnosis")
         t = time.perf_counter()
-        sel = select_effects(engine, obs, cands, settings=settings, progress=progress)
+        sel = select_effects(engine, obs, cands, settings=settings, progress=progress, client=client)
         timings["select_s"] = time.perf_counter() - t
         t = time.perf_counter()
         where = localize(engine, obs, sel.null, cands, frf=frf)
@@ -455,10 +461,15 @@ def diagnose_folder(
     settings: SelectionSettings | None = None,
     cache: dict | None = None,
     progress: Callable[[str], None] | None = None,
+    scheduler: str | None = None,
+    workers: int = 2,
 ) -> Diagnosis:
     """The whole chain from a test folder: H1 FRFs, identification (PolyMAX, LSFD, MLMM),
     correlation and diagnosis against the nominal model (``model``, or loaded from
     ``model_path``, default the shipped Rollo model in the setup's configuration).
+
+    ``scheduler`` runs the candidate fits on Dask: ``"local"`` (a local cluster of ``workers``
+    processes) or a scheduler's address; None (default) in this process.
 
     Only the folder's files and the model are read; the lower band edge is three spectral lines
     (a mode below spans too few lines to be identified), the upper 40 Hz unless ``band_hz``.
@@ -491,8 +502,12 @@ def diagnose_folder(
         "mlmm_iterations": mlmm_iterations,
         "frf": f"{len(tf.frf.outputs)} outputs × {len(tf.frf.inputs)} inputs, {tf.frf.frequency.size} lines",
     }
-    d = diagnose(model_ident, model, frf=tf.frf, sensors=tf.sensors, geometry=tf.geometry, band_hz=band_hz, noise=noise, settings=settings,
-                 exclude=excluded_idx, cache=cache, progress=progress, identification=info)
+    with contextlib.ExitStack() as stack:
+        # ``scheduler``: None (this process), "local" (a local Dask cluster of ``workers``
+        # processes) or a scheduler's address: where the candidate fits run
+        client = None if scheduler is None else stack.enter_context(dask_client(scheduler, workers=workers))
+        d = diagnose(model_ident, model, frf=tf.frf, sensors=tf.sensors, geometry=tf.geometry, band_hz=band_hz, noise=noise, settings=settings,
+                     exclude=excluded_idx, cache=cache, progress=progress, identification=info, client=client)
     timings = {"read_frf_s": t_read, "identify_s": t_ident, **dict(d.timings)}
     timings["total_s"] = time.perf_counter() - t0
     return replace(d, timings=timings)

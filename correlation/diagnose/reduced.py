@@ -121,6 +121,14 @@ class Variant:
         """``(K₀ − σM₀)⁻¹ rhs``."""
         return self._lu.solve(np.asarray(rhs, dtype=float))
 
+    # pickling (a Dask worker): the LU factors do not pickle; they are made again, identically
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k != "_lu"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        object.__setattr__(self, "_lu", spla.splu((self.K0 - _SIGMA * self.M0).tocsc()))
+
     def selection(self, mapping: Any) -> sp.csr_matrix:
         """The reduced-DOF selection ``S T`` of a DOF mapping made for the nominal model (joints
         append nodes at the end of the global DOF list; their columns are zero)."""

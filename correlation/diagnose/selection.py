@@ -40,6 +40,8 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from correlation.distributed import map_tasks
+
 from .candidates import Candidate, Engine, Fit, fit_effects
 from .observations import Observations
 
@@ -274,6 +276,21 @@ def _compatible(c: Candidate, chosen: Sequence[Candidate]) -> bool:
     return True
 
 
+def _fit_trial(c: Candidate, *, engine: Engine, obs: Observations, chosen: Sequence[Candidate], current: Fit,
+               modes: Sequence[int] | None, grid_points: int) -> Fit | str:
+    """One step's trial: ``current``'s effects plus candidate ``c``, fitted (a pure function of
+    its arguments, run here or on a Dask worker); the error text if its model cannot be solved."""
+    from correlation.fe.damped import serial_blas
+
+    start = [v for _, v in current.effects] + [_start(c)]
+    try:
+        with serial_blas():  # one BLAS thread, here and on a worker: the same arithmetic
+            return fit_effects(engine, obs, list(chosen) + [c], start=start, search=[len(chosen)], alpha=current.alpha, beta=current.beta,
+                               modes=modes, grid_points=grid_points)
+    except Exception as err:  # noqa: BLE001 - reported by the caller, the candidate left out
+        return f"{type(err).__name__}: {err}"
+
+
 def select_effects(
     engine: Engine,
     obs: Observations,
@@ -282,8 +299,11 @@ def select_effects(
     settings: SelectionSettings | None = None,
     modes: Sequence[int] | None = None,
     progress: Callable[[str], None] | None = None,
+    client: Any = None,
 ) -> Selection:
-    """Stepwise selection of effects by evidence (see the module notes)."""
+    """Stepwise selection of effects by evidence (see the module notes). With a Dask ``client``
+    (:func:`correlation.distributed.dask_client`) each step's candidate fits run on its workers,
+    the engine sent once per step; the results are those of the serial run."""
     settings = settings or SelectionSettings()
     t0 = time.perf_counter()
     say = progress or (lambda msg: None)
@@ -301,13 +321,11 @@ def select_effects(
             n_keep = max(settings.screen // step, 2)
             keep = set(sorted(scores, key=lambda n: -scores[n])[:n_keep]) | set(first_rank[:n_keep])
             pool = [c for c in pool if c.name in keep]
-        for c in pool:
-            start = [v for _, v in current.effects] + [_start(c)]
-            try:
-                f = fit_effects(engine, obs, chosen + [c], start=start, search=[len(chosen)], alpha=current.alpha, beta=current.beta,
-                                modes=modes, grid_points=settings.grid_points)
-            except Exception as err:  # a candidate whose model cannot be solved is left out, said
-                say(f"candidate {c.name} left out: {err}")
+        fits = map_tasks(_fit_trial, pool, client=client, shared={
+            "engine": engine, "obs": obs, "chosen": tuple(chosen), "current": current, "modes": modes, "grid_points": settings.grid_points})
+        for c, f in zip(pool, fits):
+            if isinstance(f, str):  # a candidate whose model cannot be solved is left out, said
+                say(f"candidate {c.name} left out: {f}")
                 continue
             trials.append(f)
         if not trials:

@@ -53,3 +53,20 @@ def test_dask_and_serial_blind_runs_agree(tmp_path):
         assert s1.verdict == s2.verdict and s1.found == s2.found
         diff = _differences(_comparable(s1, r1), _comparable(s2, r2))
         assert not diff, diff[:10]
+
+
+def test_candidate_fits_on_dask_give_the_serial_diagnosis(tmp_path):
+    # issue 10, item 4: the diagnosis's candidate fits on a local Dask cluster (the engine sent
+    # to the workers once per selection step) against the same diagnosis in this process
+    pytest.importorskip("dask.distributed")
+    from correlation.diagnose import diagnose_folder
+    from correlation.diagnose.blind import draw_case, simulate_case
+
+    case = draw_case(5, 1, "single")
+    folder = simulate_case(case, tmp_path / case.name)
+    serial = diagnose_folder(folder).to_dict()
+    distributed = diagnose_folder(folder, scheduler="local", workers=2).to_dict()
+    assert serial["effects"] and serial["evidence"]["steps"]  # a diagnosis that fitted candidates
+    strip = lambda r: {k: v for k, v in r.items() if k != "timings_s"}  # noqa: E731
+    diff = _differences(strip(serial), strip(distributed))
+    assert not diff, diff[:10]
