@@ -582,8 +582,14 @@ def _reduced_normal_equations(
         All = Ml[:, :, n_g:T]
         bg = v[:, :n_g].sum(axis=0)
         bl = v[:, n_g:T]
-        All = All + 1e-12 * (np.trace(All, axis1=1, axis2=2) / n_l)[:, None, None] * np.eye(n_l)
-        Xs = np.linalg.solve(All, np.concatenate([Alg, bl[:, :, None]], axis=2))  # (c, n_l, n_g+1)
+        # Solved with Jacobi scaling and a ridge of 1e-12 on the scaled matrix: scale-free,
+        # unlike a ridge of 1e-12 × mean diagonal, which the residual terms' columns (|q|
+        # or |q/s²| against |l q g|, up to 1e9 larger) made a relative 1e-3 on the shapes'.
+        dl = np.sqrt(np.diagonal(All, axis1=1, axis2=2))
+        dl = np.where(dl > 0, dl, 1.0)
+        rhs = np.concatenate([Alg, bl[:, :, None]], axis=2) / dl[:, :, None]
+        Aln = All / dl[:, :, None] / dl[:, None, :] + 1e-12 * np.eye(n_l)
+        Xs = np.linalg.solve(Aln, rhs) / dl[:, :, None]  # (c, n_l, n_g+1): All⁻¹ [Alg, bl]
         S += Agg - Alg.reshape(c * n_l, n_g).T @ Xs[:, :, :n_g].reshape(c * n_l, n_g)
         grad += bg - Alg.reshape(c * n_l, n_g).T @ Xs[:, :, n_g].reshape(c * n_l)
     return S, grad
