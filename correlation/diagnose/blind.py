@@ -368,7 +368,6 @@ def _ool_model(nominal: Any, ool: Mapping[str, Any]) -> tuple[Any, list[Any]]:
 def blind_campaign(case: BlindCase) -> Any:
     """The :class:`~correlation.virtual.campaign.Campaign` of a case (the default lab campaign,
     lightened, with the case's truth)."""
-    from correlation.virtual.campaign import Excitation
 
     _, _, base = _generator_engine()
     effects = []

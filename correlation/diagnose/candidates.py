@@ -36,19 +36,18 @@ standard errors.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any, Literal, Mapping, Sequence
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment, nnls
 
 from ema import DOF
-from ema.errors import InputError, NumericalError
+from ema.errors import InputError
 
 from .observations import Observations
 from .reduced import (
     CANDIDATE_PREFIX,
-    Damped,
     Direction,
     Space,
     Undamped,

@@ -28,7 +28,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from ema import DOF, ModalModel
+from ema import ModalModel
 from ema.errors import InputError
 
 from .candidates import Candidate, Engine, Fit, candidate_library, fit_effects, pair_prediction

@@ -158,7 +158,6 @@ def _regions(engine: Engine, candidates: Sequence[Candidate]) -> list[str]:
 
 def _linear_gain(engine: Engine, obs: Observations, null: Fit, cand: Candidate, step: float = 0.02) -> float:
     """First-order misfit reduction of a one-parameter change of ``cand`` at the nominal."""
-    from .candidates import Prediction
 
     from .selection import linear_scale
 

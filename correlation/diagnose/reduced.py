@@ -34,7 +34,6 @@ import scipy.linalg as la
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ema import DOF
 from ema.errors import InputError, NumericalError
 
 __all__ = [

@@ -22,11 +22,10 @@ import json
 import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
-from ema import DOF
 from ema.errors import InputError, ModalcorrWarning
 
 from .observations import NoiseModel, Observations, observations_from_model
