@@ -169,7 +169,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--parts", default="uff,polymax,dask")
     parser.add_argument("--work", type=Path, default=Path("/tmp/modalcorr-scale"))
-    parser.add_argument("--blind-n", type=int, default=6, help="campaigns of the dask part (default 6)")
+    parser.add_argument("--blind-n", type=int, default=20, help="campaigns of the dask part (default 20)")
     parser.add_argument("--blind-seed", type=int, default=7, help="suite seed of the dask part (default 7)")
     args = parser.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)

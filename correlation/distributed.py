@@ -26,7 +26,20 @@ def dask_client(scheduler: str, *, workers: int = 2) -> Iterator[Any]:
     except ImportError as err:  # pragma: no cover - dask is a dependency of the extras
         raise InputError("Dask is not installed: pip install 'modalcorr[distributed]'", field="scheduler") from err
     if scheduler == "local":
-        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, Client(cluster) as client:
+        import dask
+
+        # Measured on the blind suite (the same 4 cases, one worker): under Dask's defaults the
+        # tasks ran ~40 % slower than in this process or in a plain spawned subprocess. With the
+        # worker's housekeeping polled less often (system monitor 5 s instead of 0.5 s, memory
+        # monitor 1 s, event-loop tick 200 ms), its statistical profiler off and glibc's own
+        # malloc trimming (not the nanny's fixed 64 KiB threshold) they run within ~10 %
+        # (benchmarks/scale.py --parts dask; the largest single step came with the monitors).
+        environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items() if k != "MALLOC_TRIM_THRESHOLD_"}
+        settings = {"distributed.worker.profile.enabled": False, "distributed.nanny.pre-spawn-environ": environ,
+                    "distributed.admin.system-monitor.gil.enabled": False, "distributed.admin.tick.interval": "200ms",
+                    "distributed.admin.system-monitor.interval": "5s", "distributed.worker.memory.monitor-interval": "1s"}
+        with dask.config.set(settings), \
+                LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, Client(cluster) as client:
             yield client
     else:
         with Client(scheduler) as client:
