@@ -13,7 +13,7 @@ Parts (``--parts uff,polymax,dask``; the ones not built yet are skipped and say 
   ``modalcorr info`` on it and the load of 10 selected records, each in a fresh process with
   its peak memory (``resource.getrusage``).
 
-    .venv-bench/bin/python benchmarks/scale.py [--parts uff,polymax,dask] [--blind-n 6]
+    .venv-bench/bin/python benchmarks/scale.py [--parts uff,polymax,dask] [--blind-n 20]
 
 The last line is one JSON object: ``info_1gb_s``, ``info_1gb_peak_mb``, ``load10_s``,
 ``polymax_6000_s``, ``polymax_6000_peak_mb``, ``polymax_growth_ratio``, ``dask_speedup``, …
