@@ -49,6 +49,7 @@ from .observations import Observations
 from .reduced import (
     CANDIDATE_PREFIX,
     Direction,
+    PoleSet,
     Space,
     Undamped,
     Variant,
@@ -256,7 +257,7 @@ def candidate_library(model: Any, *, sensor_points: Sequence[str] = ()) -> tuple
 
 
 @dataclass(frozen=True, eq=False)
-class Prediction:
+class Prediction(PoleSet):
     """The model's modes in the search band: undamped frequency (Hz), complex poles, damping,
     shapes at the test DOFs and at the sensors (complex, scaled ``ψᵀAψ = 1``)."""
 
@@ -264,14 +265,6 @@ class Prediction:
     shapes: np.ndarray
     outputs: np.ndarray
     undamped_frequency: np.ndarray
-
-    @property
-    def frequency(self) -> np.ndarray:
-        return np.abs(self.poles) / _TWO_PI
-
-    @property
-    def damping(self) -> np.ndarray:
-        return -self.poles.real / np.abs(self.poles)
 
 
 @dataclass(frozen=True, eq=False)

@@ -318,16 +318,10 @@ def undamped_modes(K: np.ndarray, M: np.ndarray) -> Undamped:
     return Undamped(np.clip(w, 0.0, None), Y, K, M)
 
 
-@dataclass(frozen=True, eq=False)
-class Damped:
-    """Complex modes in the space's coordinates.
-
-    ``poles`` (Im > 0, ascending |s|), ``shapes`` (``m × R`` complex, space coordinates) scaled to
-    ``ψᵀAψ = 1``: the receptance residue between DOFs d and k is ``φ_d φ_k`` with ``φ = S V shapes``.
-    """
+class PoleSet:
+    """Natural frequency (Hz, ``|λ|/2π``) and damping ratio (``−Re λ/|λ|``) of ``self.poles``."""
 
     poles: np.ndarray
-    shapes: np.ndarray
 
     @property
     def frequency(self) -> np.ndarray:
@@ -336,6 +330,18 @@ class Damped:
     @property
     def damping(self) -> np.ndarray:
         return -self.poles.real / np.abs(self.poles)
+
+
+@dataclass(frozen=True, eq=False)
+class Damped(PoleSet):
+    """Complex modes in the space's coordinates.
+
+    ``poles`` (Im > 0, ascending |s|), ``shapes`` (``m × R`` complex, space coordinates) scaled to
+    ``ψᵀAψ = 1``: the receptance residue between DOFs d and k is ``φ_d φ_k`` with ``φ = S V shapes``.
+    """
+
+    poles: np.ndarray
+    shapes: np.ndarray
 
 
 def proportional_modes(und: Undamped, alpha: float, beta: float, keep: np.ndarray) -> Damped:

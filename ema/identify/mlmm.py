@@ -175,45 +175,17 @@ def _refine_model(
 ) -> Refinement:
     if model.n_modes == 0:
         raise NumericalError("the model has no modes to refine")
-    if band is None and "band_hz" in model.metadata:
-        band = tuple(model.metadata["band_hz"])  # type: ignore[assignment]
-    if isinstance(weighting, str):
-        if weighting == "auto":
-            weighting = "coherence" if frf.coherence is not None else "none"
-        elif weighting not in ("coherence", "none"):
-            raise InputError(f"weighting must be 'auto', 'coherence', 'none' or an array; got {weighting!r}", field="weighting")
-    sub = _drop_dc(band_of(frf, band))
-    data = orient(sub, reference, band_weights(frf, sub, weighting))
-    _check_dofs(model, data.dofs, data.references)
-    rows = [model.dofs.index(d) for d in data.dofs]
-    cols = [model.references.index(r) for r in data.references]
+    pb = _problem(frf, model, band, weighting, reference)
+    weighting, data, rows, cols, s, q, use_lr, use_ur = pb.weighting, pb.data, pb.rows, pb.cols, pb.s, pb.q, pb.use_lr, pb.use_ur
     H, freq = data.H, data.frequency
     n_d, m, n_f = H.shape
     n = model.n_modes
-    s, q = laplace(sub)
-    use_lr = model.lower_residual is not None
-    use_ur = model.upper_residual is not None
-
     lam0 = model.poles.copy()
     part0 = model.participation[cols].copy()
     psi_in = model.shapes[rows]
-    LR_in = np.zeros((n_d, m)) if not use_lr else model.lower_residual[np.ix_(rows, cols)].real
-    UR_in = np.zeros((n_d, m)) if not use_ur else model.upper_residual[np.ix_(rows, cols)].real
-    if isinstance(weighting, str) and weighting == "coherence" and data.noise_ratio is not None:
-        # var Ĥ = ratio × |H|² with |H| from the starting model, not the noisy data: weights
-        # computed from the data itself correlate with its noise and bias the estimate.
-        H0 = evaluate(s, lam0, psi_in, part0, LR_in if use_lr else None, UR_in if use_ur else None, q)
-        var = variance_floor(data.noise_ratio * np.abs(H0) ** 2)
-        # unit coherence everywhere (noise-free data): no variance to weight with
-        data = replace(data, weight=1.0 / np.sqrt(var) if np.all(var > 0) else None)
+    LR_in, UR_in = pb.LR_in, pb.UR_in
     calibrated = isinstance(weighting, str) and weighting == "coherence" and data.weight is not None
-    # Scale so that the unweighted cost is O(number of equations).
-    if data.weight is None:
-        w = np.full((n_d, m, n_f), 1.0 / float(np.sqrt(np.mean(np.abs(H) ** 2))))
-        weight_arg = None
-    else:
-        w = data.weight
-        weight_arg = w
+    w, weight_arg = pb.w, pb.weight_arg
 
     def cost_of(lam: np.ndarray, part: np.ndarray, psi: np.ndarray, LR: np.ndarray, UR: np.ndarray) -> float:
         Hm = evaluate(s, lam, psi, part, LR if use_lr else None, UR if use_ur else None, q)
@@ -326,7 +298,7 @@ def _refine_model(
         out = model
         final = initial_cost
         s2 = float("nan")
-    frac, err = fit_quality(sub, out, reference=data.reference_axis)
+    frac, err = fit_quality(pb.sub, out, reference=data.reference_axis)
     return Refinement(
         model=out,
         initial_cost=initial_cost,
@@ -367,38 +339,12 @@ def pole_uncertainty(
     with serial_blas():
         if model.n_modes == 0:
             raise NumericalError("the model has no modes")
-        if band is None and "band_hz" in model.metadata:
-            band = tuple(model.metadata["band_hz"])  # type: ignore[assignment]
-        if isinstance(weighting, str):
-            if weighting == "auto":
-                weighting = "coherence" if frf.coherence is not None else "none"
-            elif weighting not in ("coherence", "none"):
-                raise InputError(f"weighting must be 'auto', 'coherence', 'none' or an array; got {weighting!r}", field="weighting")
-        sub = _drop_dc(band_of(frf, band))
-        data = orient(sub, reference, band_weights(frf, sub, weighting))
-        _check_dofs(model, data.dofs, data.references)
-        rows = [model.dofs.index(d) for d in data.dofs]
-        cols = [model.references.index(r) for r in data.references]
-        H = data.H
+        pb = _problem(frf, model, band, weighting, reference)
+        H, s, q, use_lr, use_ur, w, weight_arg = pb.data.H, pb.s, pb.q, pb.use_lr, pb.use_ur, pb.w, pb.weight_arg
         n_d, m, n_f = H.shape
         n = model.n_modes
-        s, q = laplace(sub)
-        use_lr = model.lower_residual is not None
-        use_ur = model.upper_residual is not None
         lam = model.poles.copy()
-        part = model.participation[cols].copy()
-        if isinstance(weighting, str) and weighting == "coherence" and data.noise_ratio is not None:
-            LR_in = np.zeros((n_d, m)) if not use_lr else model.lower_residual[np.ix_(rows, cols)].real
-            UR_in = np.zeros((n_d, m)) if not use_ur else model.upper_residual[np.ix_(rows, cols)].real
-            H0 = evaluate(s, lam, model.shapes[rows], part, LR_in if use_lr else None, UR_in if use_ur else None, q)
-            var = variance_floor(data.noise_ratio * np.abs(H0) ** 2)
-            data = replace(data, weight=1.0 / np.sqrt(var) if np.all(var > 0) else None)
-        if data.weight is None:
-            w = np.full((n_d, m, n_f), 1.0 / float(np.sqrt(np.mean(np.abs(H) ** 2))))
-            weight_arg = None
-        else:
-            w = data.weight
-            weight_arg = w
+        part = model.participation[pb.cols].copy()
         psi, LR, UR = fit_shapes_fixed(H, s, lam, part, q, use_lr, use_ur, weight_arg)
         Hm = evaluate(s, lam, psi, part, LR if use_lr else None, UR if use_ur else None, q)
         cost = float(np.sum(np.abs(w * (H - Hm)) ** 2))
@@ -410,6 +356,62 @@ def pole_uncertainty(
 
 
 # --------------------------------------------------------------------- helpers
+@dataclass(frozen=True, eq=False)
+class _Problem:
+    """The data of an ML fit: the oriented band, the model's rows/columns, the Laplace
+    variable, the starting residual terms and the weights ``w`` (1/σ, scaled)."""
+
+    weighting: Any
+    sub: FRF
+    data: Any
+    rows: list[int]
+    cols: list[int]
+    s: np.ndarray
+    q: np.ndarray
+    use_lr: bool
+    use_ur: bool
+    LR_in: np.ndarray
+    UR_in: np.ndarray
+    w: np.ndarray
+    weight_arg: np.ndarray | None
+
+
+def _problem(frf: FRF, model: ModalModel, band: tuple[float, float] | None, weighting: Any, reference: ReferenceAxis) -> _Problem:
+    if band is None and "band_hz" in model.metadata:
+        band = tuple(model.metadata["band_hz"])  # type: ignore[assignment]
+    if isinstance(weighting, str):
+        if weighting == "auto":
+            weighting = "coherence" if frf.coherence is not None else "none"
+        elif weighting not in ("coherence", "none"):
+            raise InputError(f"weighting must be 'auto', 'coherence', 'none' or an array; got {weighting!r}", field="weighting")
+    sub = _drop_dc(band_of(frf, band))
+    data = orient(sub, reference, band_weights(frf, sub, weighting))
+    _check_dofs(model, data.dofs, data.references)
+    rows = [model.dofs.index(d) for d in data.dofs]
+    cols = [model.references.index(r) for r in data.references]
+    n_d, m, n_f = data.H.shape
+    s, q = laplace(sub)
+    use_lr = model.lower_residual is not None
+    use_ur = model.upper_residual is not None
+    LR_in = np.zeros((n_d, m)) if not use_lr else model.lower_residual[np.ix_(rows, cols)].real
+    UR_in = np.zeros((n_d, m)) if not use_ur else model.upper_residual[np.ix_(rows, cols)].real
+    if isinstance(weighting, str) and weighting == "coherence" and data.noise_ratio is not None:
+        # var Ĥ = ratio × |H|² with |H| from the starting model, not the noisy data: weights
+        # computed from the data itself correlate with its noise and bias the estimate.
+        H0 = evaluate(s, model.poles, model.shapes[rows], model.participation[cols], LR_in if use_lr else None, UR_in if use_ur else None, q)
+        var = variance_floor(data.noise_ratio * np.abs(H0) ** 2)
+        # unit coherence everywhere (noise-free data): no variance to weight with
+        data = replace(data, weight=1.0 / np.sqrt(var) if np.all(var > 0) else None)
+    # Scale so that the unweighted cost is O(number of equations).
+    if data.weight is None:
+        w = np.full((n_d, m, n_f), 1.0 / float(np.sqrt(np.mean(np.abs(data.H) ** 2))))
+        weight_arg = None
+    else:
+        w = data.weight
+        weight_arg = w
+    return _Problem(weighting, sub, data, rows, cols, s, q, use_lr, use_ur, LR_in, UR_in, w, weight_arg)
+
+
 def _local_cost(r2: np.ndarray, freq: np.ndarray, lam: np.ndarray) -> np.ndarray:
     """Mean of ``r2 (n_d, m, n_f)`` over the lines within two half-power bandwidths of each
     pole (at least the 3 nearest lines)."""
