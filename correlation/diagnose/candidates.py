@@ -612,8 +612,10 @@ class Engine:
         space = space or self.state_space(effects)
         mult, lossy = self.multipliers(space, effects)
         K, M, C = space.matrices(mult)
-        # the undamped modes do not depend on the damping: a damping-only change re-uses them
-        key = (id(space), tuple(sorted(mult["K"].items())), tuple(sorted(mult["M"].items())))
+        # the undamped modes do not depend on the damping: a damping-only change re-uses them.
+        # Keyed by the space itself (held, so never freed while cached): an id() key could be
+        # reused by a new space allocated where an enriched-away one was freed
+        key = (space, tuple(sorted(mult["K"].items())), tuple(sorted(mult["M"].items())))
         und = self._undamped.get(key)
         if und is None:
             und = undamped_modes(K, M)
