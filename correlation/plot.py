@@ -280,8 +280,8 @@ def plot_gap_per_mode(diagnosis: Any, *, ax: "Axes | None" = None, measure: str 
     ax.set_ylabel(labels[measure])
     if np.nanmax(np.concatenate([b, a])) / max(np.nanmin(np.concatenate([b, a])[np.concatenate([b, a]) > 0]), 1e-12) > 100:
         ax.set_yscale("log")
-    ax.set_title(f"gap per mode — verdict: {diagnosis.verdict}")
-    ax.legend(fontsize=8)
+    ax.set_title(f"gap per mode — verdict: {diagnosis.verdict}", loc="left")
+    ax.legend(fontsize=8, ncol=2, loc="lower right", bbox_to_anchor=(1.0, 1.0), frameon=False)  # above the bars
     return ax
 
 
