@@ -29,7 +29,7 @@ import numpy as np
 
 from ema import InputError, NumericalError
 
-from .statespace import ModalSystem, RealStateSpace
+from .statespace import ModalSystem, RealStateSpace, _ro
 
 __all__ = [
     "PiecewiseLinear",
@@ -50,12 +50,6 @@ __all__ = [
 
 #: The four driving-wheel centres (named points of the model), left foot first.
 WHEELS: tuple[str, ...] = ("wheel_in_left", "wheel_out_left", "wheel_in_right", "wheel_out_right")
-
-
-def _ro(a: np.ndarray) -> np.ndarray:
-    a = np.array(a)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True, eq=False)
@@ -204,7 +198,6 @@ def simulate(
     xi = np.zeros(p, dtype=complex)
     qq = np.zeros(q)
     qv = np.zeros(q)
-    n_out = len(system.outputs)
     Xi = np.zeros((p, times.size), dtype=complex)
     Q = np.zeros((q, times.size))
     V = np.zeros((q, times.size))

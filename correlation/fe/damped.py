@@ -251,6 +251,21 @@ def upper_and_real(lam: np.ndarray, real: np.ndarray, count: int | None) -> np.n
     return idx if count is None else idx[:count]
 
 
+def _normalised_modes(lam: np.ndarray, vec: np.ndarray, n: int, count: int | None, scale: float, C: np.ndarray, M: np.ndarray | None,
+                      K: np.ndarray | None, omega2: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
+    """From the state-space eigenpairs (displacement part: the first ``n`` rows): one pole per
+    conjugate pair and every real pole, A-orthonormalised, with the A6 check enforced. Returns
+    (λ, η, signs, A off-diagonal, B off-diagonal)."""
+    lam, vec, real = clean_eigenpairs(lam, vec, scale)
+    idx = upper_and_real(lam, real, count)
+    lam, real = lam[idx], real[idx]
+    eta, signs = _orthonormalise(lam, vec[:n, idx], real, C, M, scale)
+    a_off, b_off = _check_a6(lam, eta, signs, C, M, K, omega2)
+    if a_off > 1e-6 or b_off > 1e-6:
+        raise NumericalError(f"A,B-orthogonality (A6) fails: relative off-diagonal {a_off:.2e} (A), {b_off:.2e} (B)")
+    return lam, eta, signs, a_off, b_off
+
+
 def _check_a6(lam: np.ndarray, eta: np.ndarray, signs: np.ndarray, C: np.ndarray, M: np.ndarray | None, K: np.ndarray | None, omega2: np.ndarray | None) -> tuple[float, float]:
     """Relative off-diagonal size of ψᵀAψ and ψᵀBψ (A6)."""
     a = _a_form(eta, eta, lam, lam, C, M)
@@ -319,13 +334,7 @@ def modes_in_basis(undamped: Modes, Cr: np.ndarray, *, count: int | None = None)
     lam, vec = la.eig(state)
     if not np.all(np.isfinite(lam)):
         raise NumericalError("the Duncan eigenproblem returned non-finite poles")
-    lam, vec, real = clean_eigenpairs(lam, vec, scale)
-    idx = upper_and_real(lam, real, count)
-    lam, real = lam[idx], real[idx]
-    eta, signs = _orthonormalise(lam, vec[:m, idx], real, Ck, None, scale)
-    a_off, b_off = _check_a6(lam, eta, signs, Ck, None, None, w2)
-    if a_off > 1e-6 or b_off > 1e-6:
-        raise NumericalError(f"A,B-orthogonality (A6) fails: relative off-diagonal {a_off:.2e} (A), {b_off:.2e} (B)")
+    lam, eta, signs, a_off, b_off = _normalised_modes(lam, vec, m, count, scale, Ck, None, None, w2)
     participation = np.zeros((Phi.shape[1], lam.size), dtype=complex)
     participation[keep] = eta
     participation = Q @ participation
@@ -390,11 +399,5 @@ def duncan_modes_dense(
         modes = duncan_modes_dense(Mc, Cc, Kc, [DOF(i, 1) for i in range(Tc.shape[1])], count=count)
         return DuncanModes(modes.poles, Tc @ modes.shapes, modes.signs, tuple(dofs), free, None, None, modes.a_check, modes.b_check)
     lam, vec = la.eig(-B, A)
-    lam, vec, real = clean_eigenpairs(lam, vec, scale)
-    idx = upper_and_real(lam, real, count)
-    lam, real = lam[idx], real[idx]
-    eta, signs = _orthonormalise(lam, vec[:n, idx], real, C, M, scale)
-    a_off, b_off = _check_a6(lam, eta, signs, C, M, K, None)
-    if a_off > 1e-6 or b_off > 1e-6:
-        raise NumericalError(f"A,B-orthogonality (A6) fails: relative off-diagonal {a_off:.2e} (A), {b_off:.2e} (B)")
+    lam, eta, signs, a_off, b_off = _normalised_modes(lam, vec, n, count, scale, C, M, K, None)
     return DuncanModes(lam, eta, signs, tuple(dofs), free, None, None, a_off, b_off)
