@@ -76,13 +76,10 @@ def default_data(ctx: Context) -> tuple[Path, ...]:
 def _processing(ctx: Context) -> dict[str, Any]:
     """Window settings: the command line's, else the lab's ``setup.json`` beside the records."""
     settings: dict[str, Any] = {"force_window": ctx.force_window, "exp_window": ctx.exp_window}
-    if ctx.files and (ctx.force_window is None and ctx.exp_window is None):
-        for parent in {f.parent for f in ctx.files} | {f.parent.parent for f in ctx.files}:
-            setup = parent / "setup.json"
-            if setup.is_file():
-                proc = json.loads(setup.read_text()).get("processing", {})
-                settings = {"force_window": proc.get("force_window_s"), "exp_window": proc.get("exp_window_s")}
-                break
+    setup = _beside_records(ctx, "setup.json")
+    if setup is not None and (ctx.force_window is None and ctx.exp_window is None):
+        proc = json.loads(setup.read_text()).get("processing", {})
+        settings = {"force_window": proc.get("force_window_s"), "exp_window": proc.get("exp_window_s")}
     return settings
 
 
@@ -126,13 +123,17 @@ def stage_frf(ctx: Context) -> str:
     )
 
 
+def _beside_records(ctx: Context, name: str) -> Path | None:
+    """The file ``name`` beside the time records or one folder up (the lab's test folder), if any."""
+    for parent in dict.fromkeys([f.parent for f in ctx.files] + [f.parent.parent for f in ctx.files]):
+        if (parent / name).is_file():
+            return parent / name
+    return None
+
+
 def _geometry_file(ctx: Context) -> Path | None:
     """The test geometry (UFF 15/82) beside the time records or one folder up, if any."""
-    for parent in dict.fromkeys([f.parent for f in ctx.files] + [f.parent.parent for f in ctx.files]):
-        candidate = parent / "geometry.uff"
-        if candidate.is_file():
-            return candidate
-    return None
+    return _beside_records(ctx, "geometry.uff")
 
 
 def _figure_frf(ctx: Context, frf: Any) -> None:
@@ -318,14 +319,6 @@ def _updated_effects(ctx: Context, walking: Any) -> list[Any]:
     return effects
 
 
-def _test_folder(ctx: Context) -> Path | None:
-    """The lab's test folder (the one holding ``setup.json``) of the time records, if any."""
-    for parent in dict.fromkeys([f.parent for f in ctx.files] + [f.parent.parent for f in ctx.files]):
-        if (parent / "setup.json").is_file():
-            return parent
-    return None
-
-
 def stage_diagnose(ctx: Context) -> str:
     """The sim-to-real gap diagnosis (docs/diagnosis.md) of the test folder against the nominal
     model: where, which candidate effect (or none, or unexplained), how far the gap shrinks.
@@ -334,15 +327,16 @@ def stage_diagnose(ctx: Context) -> str:
     from correlation.diagnose import diagnose_folder
     from correlation.fe.model import load_model
 
-    folder = _test_folder(ctx)
-    if folder is None:
+    setup_file = _beside_records(ctx, "setup.json")
+    if setup_file is None:
         summary = {"verdict": "not run", "why": "the diagnosis needs the lab's test folder (setup.json beside the time records: "
                    "hammer DOFs, sensors and their masses, processing); none found"}
         write_stage(ctx.store, "diagnose/summary", summary)
         return f"not run: {summary['why']}"
-    setup = json.loads((folder / "setup.json").read_text(encoding="utf-8"))
+    setup = json.loads(setup_file.read_text(encoding="utf-8"))
     model = load_model(ctx.model, config=str(setup.get("config", "free")))
     progress = (lambda msg: log.info("diagnose: %s", msg)) if ctx.progress else None
+    folder = setup_file.parent
     diagnosis = diagnose_folder(folder, model=model, progress=progress)
     geometry = _geometry_file(ctx)
     if geometry is not None:
