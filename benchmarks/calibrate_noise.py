@@ -39,7 +39,7 @@ def collect(n: int, seed: int, work: Path) -> list[dict]:
     from ema.threads import serial_blas
     from correlation.fe.model import load_model
 
-    from correlation.diagnose.blind import _candidate, draw_case, simulate_case
+    from correlation.diagnose.blind import draw_case, generator, simulate_case
     from correlation.diagnose.diagnosis import overlap_counts
     from correlation.diagnose.engine import Engine
     from correlation.diagnose.library import candidate_library
@@ -69,7 +69,7 @@ def collect(n: int, seed: int, work: Path) -> list[dict]:
             mapping = map_dofs(list(dict.fromkeys(list(obs.dofs) + list(obs.references))), nominal)
             eng = Engine(nominal, cands, sensors=tf_sensors, mapping=mapping, test_dofs=obs.dofs, sensor_dofs=obs.references, cache=cache)
             alpha, beta = case.rayleigh
-            truth = [(_candidate(e["type"], e["target"]), float(e["value"])) for e in case.effects]
+            truth = [(generator().candidate(e["type"], e["target"]), float(e["value"])) for e in case.effects]
             pred0 = eng.predict([], alpha, beta)
             N = overlap_counts(obs, pred0, pair_prediction(obs, pred0))
             pred = eng.predict(truth, alpha, beta)

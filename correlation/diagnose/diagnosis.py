@@ -75,6 +75,9 @@ def overlap_counts(obs: Any, pred: Any, pairs: Mapping[int, int]) -> np.ndarray:
 #: A lone test mode whose shape lies this much (squared projection) in the span of the model's
 #: modes near it is a mixture of close model modes (an identification artefact), not a subsystem.
 MIXTURE_MAC = 0.8
+#: ... and one whose shape lies less than this many of its own standard deviations from that span
+#: is identified too loosely to be called a subsystem (3σ).
+SUBSYSTEM_Z = 3.0
 
 
 def span_share(u: np.ndarray, V: np.ndarray) -> float:
@@ -113,8 +116,11 @@ def lone_modes(engine: Engine, obs: Observations, lone: Sequence[int], candidate
         f = obs.frequency[i]
         close = np.flatnonzero(np.abs(pred.frequency - f) <= LONE_DF * 0.3 * f)
         mix = span_share(obs.shapes[:, i], pred.shapes[:, close])
+        # the shape's distance from every combination of the close model modes, in standard
+        # deviations of the identified shape (√(1 − MAC) is what its σ measures)
+        z = math.sqrt(max(1.0 - mix, 0.0)) / float(obs.shape_sigma[i])
         out.append({"frequency_hz": float(f), "damping_ratio": float(obs.damping[i]), "dof": str(obs.dofs[k]), "point": point,
-                    "region": region, "mixture_mac": mix, "mixture_of_hz": [float(x) for x in pred.frequency[close]], "fit": None})
+                    "region": region, "mixture_mac": mix, "mixture_of_hz": [float(x) for x in pred.frequency[close]], "z_shape": z, "fit": None})
     return out
 
 
@@ -518,13 +524,18 @@ def diagnose(
         if lone:
             found = lone_modes(engine, obs, lone, cands, pred0)
             mixed = [x for x in found if x["mixture_mac"] >= MIXTURE_MAC]
-            subsystems = [x for x in found if x["mixture_mac"] < MIXTURE_MAC]
+            vague = [x for x in found if x["mixture_mac"] < MIXTURE_MAC and x["z_shape"] < SUBSYSTEM_Z]
+            subsystems = [x for x in found if x["mixture_mac"] < MIXTURE_MAC and x["z_shape"] >= SUBSYSTEM_Z]
             notes.append(f"test modes with no counterpart in the nominal model (MAC < 0.4 or more than {100 * LONE_DF:.0f} % away), left out of the "
                          "selection: " + ", ".join(f"{obs.frequency[i]:.3f} Hz" for i in lone))
             for x in mixed:
                 notes.append(f"the test mode at {x['frequency_hz']:.3f} Hz is a mixture of the model's close modes at "
                              + ", ".join(f"{f:.2f}" for f in x["mixture_of_hz"]) + f" Hz (its shape {100 * x['mixture_mac']:.0f} % in their span): "
                              "an identification artefact of a dense cluster, not an unmodelled subsystem")
+            for x in vague:
+                notes.append(f"the test mode at {x['frequency_hz']:.3f} Hz matches no model mode, but its shape is identified too loosely "
+                             f"({x['z_shape']:.1f} standard deviations from the close model modes' span, under {SUBSYSTEM_Z:g}) to call it an "
+                             "unmodelled subsystem")
             obs = obs.select([i for i in range(obs.n_modes) if i in pairs0])
         timings["prepare_s"] = time.perf_counter() - t0
         if obs.n_modes < MIN_MODES or len(obs.dofs) < MIN_DOFS:

@@ -12,7 +12,8 @@ diagnosis against it (:func:`score_case`); :func:`score_suite` aggregates the fi
 - **test faults**: the fault named as the test's (its type, and its sensor for one sensor's);
 - **out of the library**: reported as such (verdict "unexplained", or a test mode reported as an
   unmodelled subsystem), and where: the top-ranked region of the diagnosis' "where" (or the
-  region of the subsystem it reports) among the regions the truth changed;
+  region of the subsystem it reports) overlaps the regions the truth changed, each judged at the
+  smallest part of the library that holds it (a motor by its foot: the library's resolution);
 - **spurious effects**: a selected effect that is no truth, in any case whose truth is known;
 - sizes (relative error, 90 % interval coverage) of the effects found right, the shrinkage of the
   gap (all modes and held out) in the cases diagnosed right, the confusion matrix of the true
@@ -87,6 +88,18 @@ def _leaves(model: Any, names: Sequence[str]) -> set[str]:
     return {l for n in names for l in s.expand_region(n)}
 
 
+def _parts_of(gen: Any, regions: Sequence[str]) -> set[str]:
+    """The leaves of the smallest parts of the library (level ``region``) holding each region
+    (a region the library does not name is judged at the part it belongs to: a motor by its foot)."""
+    model = gen.nominal
+    parts = {c.target: _leaves(model, list(c.members)) for c in gen.candidates if c.type in ("stiffness", "mass") and c.level == "region"}
+    out: set[str] = set()
+    for leaf in _leaves(model, list(regions)):
+        holding = [p for p, ls in parts.items() if leaf in ls]
+        out |= min((parts[p] for p in holding), key=len) if holding else {leaf}
+    return out
+
+
 def _fault_matches(case: BlindCase, row: Mapping[str, Any], sensor_names: Sequence[str]) -> bool:
     f = case.fault or {}
     if row["type"] != f.get("type"):
@@ -137,7 +150,7 @@ def score_case(case: BlindCase, result: Mapping[str, Any], *, seconds: float = 0
             top = subsystems[0]["region"]
         elif result["where"]["regions"]:
             top = result["where"]["regions"][0]["region"]
-        where_right = bool(top is not None and _leaves(gen.nominal, [top]) & _leaves(gen.nominal, sorted(where)))
+        where_right = bool(top is not None and _leaves(gen.nominal, [top]) & _parts_of(gen, sorted(where)))
     errors, covered = [], []
     if explained:
         for e in case.effects:

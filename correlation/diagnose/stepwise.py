@@ -87,9 +87,11 @@ class SelectionSettings:
         mode exceeds ``unexplained_misfit``, or that of one kind (frequency, damping, shape,
         participation) exceeds its entry of ``unexplained_kind``, or a sensor's median
         participation ratio test/model is off by more than ``unexplained_gain`` in log (a
-        calibration error, :func:`~correlation.diagnose.localize.channel_gains`). Defaults: 1.15–1.25 ×
-        the largest value of the true models of 32 calibration campaigns
-        (``benchmarks/calibrate_noise.py``: 13.2; 2.43, 3.65, 3.07, 5.46; 0.031).
+        calibration error, :func:`~correlation.diagnose.localize.channel_gains`). Defaults: 1.2 ×
+        the largest value the true models (true effects and test fault, no selection) leave on 32
+        calibration campaigns of the widened generator, seed 9001 (``benchmarks/calibrate_unexplained.py``:
+        24.7; 5.07, 6.48, 5.71, 7.65); the gain's 0.05 is kept from issue 7's calibration, above the
+        0.017 these cases leave (1.2 × would be 0.020).
     margin
         Log-evidence margin within which an alternative may be indistinguishable.
     distinct
@@ -100,25 +102,26 @@ class SelectionSettings:
     refine
         How many of each step's best trials are checked against the sparse eigen-solution (and
         re-fitted in an enriched Ritz space when it is off by more than ``RITZ_TOLERANCE``).
-    screen
+    screen, first_screen
         At step k ≥ 2, only the candidates with the ``screen/(k−1)`` (at least 2) largest
         misfit reductions at the current model — the larger of a coarse grid over their range
         (:func:`profile_gain`, for large changes) and the score test (:func:`score_test`, for
-        small ones) — and as many of the best of the first step are fitted (every candidate is
-        fitted at the first step).
+        small ones) — and as many of the best of the first step are fitted; at the first step
+        the ``first_screen`` best by the same screen (0: every candidate).
     backward
         Run the backward check (see the module notes).
     """
 
     odds: float = 20.0
     max_effects: int = 6
-    unexplained_misfit: float = 15.0
-    unexplained_kind: tuple[float, float, float, float] = (3.0, 4.5, 3.8, 6.8)
+    unexplained_misfit: float = 29.6
+    unexplained_kind: tuple[float, float, float, float] = (6.1, 7.8, 6.9, 9.2)
     unexplained_gain: float = 0.05
     margin: float = 6.0
     distinct: float = 1.0
     grid_points: int = 9
     screen: int = 6
+    first_screen: int = 24
     refine: int = 3
     backward: bool = True
 
@@ -379,6 +382,12 @@ def select_effects(
     for step in range(settings.max_effects):
         trials = []
         pool = [c for c in candidates if _compatible(c, chosen)]
+        if step == 0 and 0 < settings.first_screen < len(pool):
+            # the first step fits the candidates a coarse profile or the score test finds most
+            # promising (a full fit costs ~10 times a coarse profile)
+            scores = {c.name: max(profile_gain(engine, obs, current, c, modes=modes), score_test(engine, obs, current, c, modes=modes)) for c in pool}
+            keep = set(sorted(scores, key=lambda n: -scores[n])[: settings.first_screen])
+            pool = [c for c in pool if c.name in keep]
         if step > 0 and settings.screen > 0:
             scores = {c.name: max(profile_gain(engine, obs, current, c, modes=modes), score_test(engine, obs, current, c, modes=modes)) for c in pool}
             n_keep = max(settings.screen // step, 2)

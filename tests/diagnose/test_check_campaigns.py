@@ -79,5 +79,9 @@ def test_the_hammer_calibration_is_the_test_not_the_model(checks):
 
 
 def test_a_clean_added_mass_is_found_and_nothing_else(checks):
-    c, v = _only(checks("added_mass"))
+    d = checks("added_mass")
+    c, v = _only(d)
     assert c.name == "added_mass:knee_right" and abs(v - 0.2) < 0.01
+    # nothing of the test chain, no unmodelled subsystem: the JSON's lists are there, empty
+    out = d.to_dict()
+    assert out["test_faults"] == [] and out["subsystems"] == [], (out["test_faults"], out["subsystems"])

@@ -49,7 +49,12 @@ def test_command_writes_summary_json_tables_and_figures(lab_run):
     assert {"where", "effects", "gap"} <= set(result)
     assert result["where"]["regions"] and result["where"]["modes"]
     for e in result["effects"]:
-        assert {"type", "region", "value", "uncertainty", "score", "selected"} <= set(e)
+        assert {"type", "region", "value", "uncertainty", "score", "selected", "level", "meaning"} <= set(e)
+        assert e["level"] in ("structure", "group", "region", "point", "test"), e
+    # the JSON contract of issue 14: the test chain's faults and the unmodelled subsystems are
+    # lists, present even when empty
+    assert isinstance(result["test_faults"], list) and isinstance(result["subsystems"], list)
+    assert all({"frequency_hz", "region", "point"} <= set(x) for x in result["subsystems"])
     assert json.loads((out / "diagnosis.json").read_text()) == result
     summary = (out / "summary.txt").read_text()
     # readable: sentences and tables — no Python dict or list reprs, no 16-digit floats
