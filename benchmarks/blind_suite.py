@@ -70,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     os.environ["PYTHONPATH"] = os.pathsep.join([str(ROOT)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
 
     from correlation.diagnose.blind import draw_case
-    from correlation.diagnose.scoring import BlindTask, run_suite, score_suite
+    from correlation.diagnose.scoring import BlindTask, run_blind_task, run_suite, score_suite
 
     warnings.simplefilter("ignore")
     t0 = time.perf_counter()
@@ -83,10 +83,10 @@ def main(argv: list[str] | None = None) -> int:
     campaign = None if args.campaign is None else str(args.campaign.resolve())
     tasks = [BlindTask(args.seed, k, str(work), args.keep, campaign=campaign) for k in range(args.n)]
     scheduler = None if args.scheduler == "serial" else args.scheduler
-    results = run_suite(tasks, scheduler=scheduler, workers=args.workers, progress=scheduler is None)
     scores = []
     mark = {True: "ok", False: "MISS", None: ""}
-    for task, (score, result) in zip(tasks, results):
+
+    def report(task, score, result):
         case = draw_case(task.seed, task.index, campaign=campaign)
         scores.append(score)
         if args.keep:
@@ -107,6 +107,18 @@ def main(argv: list[str] | None = None) -> int:
         if score.spurious:
             found += " [spurious]"
         print(f"{case.index:3d} {case.kind:<15} truth: {truth:<60} → {score.verdict:<19} {found:<60} {mark[ok]:<4} {score.seconds:5.1f} s", flush=True)
+
+    if scheduler is None:
+        # serially, each case reported as it ends; an interrupt (Ctrl-C, SIGINT) scores the cases
+        # done so far (the first k cases of a suite are a suite of k: case k depends on (seed, k) only)
+        try:
+            for task in tasks:
+                report(task, *run_blind_task(task))
+        except KeyboardInterrupt:
+            print(f"interrupted: {len(scores)} of {len(tasks)} cases done, scored below", flush=True)
+    else:
+        for task, (score, result) in zip(tasks, run_suite(tasks, scheduler=scheduler, workers=args.workers)):
+            report(task, score, result)
     suite = score_suite(scores, total_s=time.perf_counter() - t0)
     d = suite.to_dict()
     rows = sorted(suite.confusion)
@@ -131,6 +143,7 @@ def main(argv: list[str] | None = None) -> int:
     d["scheduler"] = args.scheduler
     d["workers"] = args.workers if scheduler is not None else 1
     d["seed"] = args.seed
+    d["n_requested"] = args.n
     d["campaign"] = campaign or "rollo_lab"
     d["load_average_1min"] = os.getloadavg()[0]
     print(f"counts {d['counts']}, total {d['total_s']:.0f} s, median {d['per_case_s_median']:.1f} s per case, scheduler {args.scheduler}")
