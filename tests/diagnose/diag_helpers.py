@@ -65,3 +65,11 @@ def synthetic_test(lab: Lab, effects: Sequence[tuple[str, float]] = (), *, alpha
     f = pred.frequency[keep]
     return ModalModel(pred.poles[keep], shapes, test_dofs, part, lab.sensor_dofs,
                       frequency_std=rel_std * f, damping_std=10 * rel_std * pred.damping[keep])
+
+
+def show_result(name, r):
+    # what was measured, for the docs (shown with pytest -s)
+    final = [(e["name"], e["level"], round(e["value"], 5)) for e in r["effects"] if e["role"].startswith(("selected", "nearest"))]
+    print(f"\n[check {name}] verdict {r['verdict']}; effects {final}; test faults {[f['name'] for f in r['test_faults']]}; "
+          f"subsystems {[round(x['frequency_hz'], 3) for x in r['subsystems']]}; why {r['unexplained'].get('why', [])}; "
+          f"shrinkage {r['gap']['shrinkage']}; held out {(r['gap'].get('held_out') or {}).get('shrinkage')}")

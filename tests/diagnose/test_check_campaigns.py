@@ -18,6 +18,8 @@ from correlation.diagnose import diagnose_folder
 from correlation.virtual.campaign import load_campaign
 from correlation.virtual.simulate import simulate_campaign
 
+from diag_helpers import show_result
+
 CHECKS = Path(__file__).resolve().parents[2] / "data" / "campaigns" / "checks"
 
 
@@ -36,6 +38,7 @@ def checks(tmp_path_factory):
             folder = root / name
             simulate_campaign(_light(load_campaign(CHECKS / f"{name}.toml")), folder, progress=False)
             done[name] = diagnose_folder(folder)
+            show_result(name, done[name].to_dict())
         return done[name]
 
     return run

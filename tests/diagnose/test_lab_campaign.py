@@ -24,6 +24,8 @@ from correlation.cli import main
 from correlation.virtual.campaign import load_campaign
 from correlation.virtual.simulate import simulate_campaign
 
+from diag_helpers import show_result
+
 
 @pytest.fixture(scope="module")
 def lab_run(tmp_path_factory):
@@ -36,7 +38,9 @@ def lab_run(tmp_path_factory):
     with contextlib.redirect_stdout(buf):
         code = main(["diagnose", str(folder), "--json", "--out", str(out)])
     assert code == 0
-    return json.loads(buf.getvalue()), out
+    result = json.loads(buf.getvalue())
+    show_result("rollo_lab", result)
+    return result, out
 
 
 @pytest.fixture(scope="module")
