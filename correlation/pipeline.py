@@ -200,7 +200,7 @@ def _needs_model(ctx: Context) -> str | None:
     return None if _model_path(ctx) is not None else f"{SKIPPED}correlation, updating and diagnosis need a model: give --model FILE"
 
 
-def _nominal(ctx: Context, config: str = "free") -> Any:
+def _nominal(ctx: Context, config: str | None = None) -> Any:
     from correlation.fe.model import load_model
 
     return load_model(_model_path(ctx), config=config)
@@ -655,7 +655,7 @@ def stage_diagnose(ctx: Context) -> str:
     sensors = sensors_from_setup(setup, file=str(setup_path)) if setup else ()
     notes = [] if setup else ["no setup.json beside the inputs: no sensor masses are modelled"]
     test = TestFolder(None if setup_path is None else setup_path.parent, frf, setup, geometry, sensors)
-    model = _nominal(ctx, str(setup.get("config", "free")))
+    model = _nominal(ctx, setup.get("config"))
     lo, hi = _band_of_interest(ctx)
     band = (max(lo, float(frf.frequency[0]), 3.0 * float(frf.frequency[1] - frf.frequency[0])), min(hi, float(frf.frequency[-1])))
     progress = (lambda msg: log.info("diagnose: %s", msg)) if ctx.progress else None

@@ -23,7 +23,7 @@ def register(subparsers: Any) -> None:
         ),
     )
     add_test_arguments(p)
-    p.add_argument("--config", default="free", help="model configuration (default free)")
+    p.add_argument("--config", default=None, help="a configuration the model file declares (default the one its [model] table names, else its first)")
     p.add_argument("--count", type=int, default=20, metavar="R", help="FE modes solved, rigid-body modes included (default 20)")
     p.add_argument("--fe-modes", metavar="FE.unv", default=None,
                    help="FE modes exported by another FE program (UFF 55, or 2414 with 2411/15 nodes) instead of the model file; "

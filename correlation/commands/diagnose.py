@@ -54,10 +54,10 @@ def run(args: argparse.Namespace) -> int:
     if not folder.is_dir():
         raise InputError("no such test folder", file=str(folder))
     setup_path = folder / "setup.json"
-    config = "free"
+    config = None  # the model file's own (its [model] configuration)
     if setup_path.is_file():
         try:
-            config = str(json.loads(setup_path.read_text(encoding="utf-8")).get("config", "free"))
+            config = json.loads(setup_path.read_text(encoding="utf-8")).get("config")
         except json.JSONDecodeError as err:
             raise InputError(f"setup.json is not valid JSON: {err}", file=str(setup_path)) from err
     model = load_model(args.model, config=config)

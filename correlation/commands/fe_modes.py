@@ -16,7 +16,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Assemble the FE model and print its lowest undamped modes.",
     )
     parser.add_argument("--model", metavar="FILE", default=None, help="model file (.toml or .json); default the shipped Rollo model")
-    parser.add_argument("--config", default="free", help="configuration in the file: free, walking or spring-test (default free)")
+    parser.add_argument("--config", default=None, help="a configuration the model file declares (default the one its [model] table names, else its first)")
     parser.add_argument("--count", type=int, default=20, metavar="R", help="number of modes (default 20)")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     parser.set_defaults(handler=run)

@@ -22,7 +22,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("springtest", nargs="?", metavar="SPRINGTEST.csv", default=None,
                    help="spring-test frequencies: columns description, frequency_hz (or Table A1's exp_low_hz, exp_high_hz); default Table A1, Exp.")
-    p.add_argument("--model", metavar="FILE", default=None, help="model file with a spring-test configuration (default the shipped Rollo model)")
+    p.add_argument("--model", metavar="FILE", default=None, help="model file whose [model] table names its spring-test configuration (spring_test; default the shipped Rollo model)")
     p.add_argument("--spring", choices=("compact", "robot"), default="compact",
                    help="compact: the spring fitted to Table A1 (default); robot: the model file's own module spring")
     p.add_argument("--max", type=float, default=4, dest="max_inactive", metavar="N", help="largest number of locked spires per end tried (default 4)")

@@ -44,10 +44,8 @@ __all__ = [
     "read_absorber_declaration",
     "read_overrides",
     "default_model_path",
-    "CONFIGURATIONS",
+    "declared_configuration",
 ]
-
-CONFIGURATIONS = ("free", "walking", "spring-test")
 
 
 def default_model_path() -> Path:
@@ -135,7 +133,7 @@ class FEModel:
     Attributes
     ----------
     name, file, config
-        Model name, source file, configuration (``free``, ``walking``, ``spring-test``).
+        Model name, source file, configuration (one of the file's ``[configurations]``).
     structure
         Nodes and elements, boundary conditions and suspension included.
     points
@@ -465,10 +463,44 @@ def read_overrides(path: str | Path) -> dict[str, float]:
     return out
 
 
+#: The keys of ``[model]`` that name a configuration: ``configuration``, the one a model is loaded
+#: in when none is asked (the modal test's; default the file's first configuration), and
+#: ``spring_test``, the fixed–free spring test of :mod:`correlation.update.spires`.
+CONFIGURATION_KEYS = ("configuration", "spring_test")
+
+
+def _declared(raw: Mapping[str, Any], path: Path, key: str) -> str:
+    configs = raw.get("configurations", {})
+    if not isinstance(configs, dict) or not configs:
+        raise InputError("the model file declares no configuration ([configurations.<name>] tables)", file=str(path), record="configurations")
+    header = raw.get("model", {})
+    name = header.get(key) if isinstance(header, dict) else None
+    if name is None:
+        if key != "configuration":
+            raise InputError(f"the model file names no {key.replace('_', ' ')} configuration ([model] {key} = \"<configuration>\")", file=str(path), record="model", field=key)
+        return next(iter(configs))
+    if not isinstance(name, str) or name not in configs:
+        raise InputError(f"[model] {key} = {name!r} is not a configuration of the file; it declares: {', '.join(configs)}", file=str(path), record="model", field=key)
+    return name
+
+
+def declared_configuration(path: str | Path | None = None, key: str = "configuration") -> str:
+    """The configuration a model file names in ``[model]`` under ``key`` (:data:`CONFIGURATION_KEYS`).
+
+    ``configuration`` (the default): the one :func:`load_model` loads when none is asked, else the
+    file's first configuration. Raises :class:`InputError` naming the file and field when the file
+    names none (``spring_test``) or names one it does not declare.
+    """
+    if key not in CONFIGURATION_KEYS:
+        raise InputError(f"key must be one of {CONFIGURATION_KEYS}; got {key!r}", field="key")
+    path = Path(path) if path is not None else default_model_path()
+    return _declared(_read(path), path, key)
+
+
 def load_model(
     path: str | Path | None = None,
     *,
-    config: str = "free",
+    config: str | None = None,
     overrides: Mapping[str, float] | None = None,
 ) -> FEModel:
     """Load and validate a model file.
@@ -478,7 +510,8 @@ def load_model(
     path
         A ``.toml`` or ``.json`` model file; default the shipped Rollo model.
     config
-        A configuration defined in the file (Rollo: ``free``, ``walking``, ``spring-test``).
+        A configuration defined in the file; None: the one its ``[model]`` table names under
+        ``configuration``, else its first (:func:`declared_configuration`).
     overrides
         Parameter name → value, replacing the file's value before dependent parameters are
         evaluated (calibration and sensitivity studies).
@@ -519,8 +552,10 @@ def load_model(
 
     # Configuration.
     configs = raw.get("configurations", {})
-    if config not in configs:
-        raise InputError(f"unknown configuration {config!r}; the file defines: {', '.join(configs) or 'none'}", file=str(path), field="config")
+    if config is None:
+        config = _declared(raw, path, "configuration")
+    elif config not in configs:
+        raise InputError(f"unknown configuration {config!r}; the file declares: {', '.join(configs) or 'none'} ([configurations.<name>])", file=str(path), field="config")
     conf = configs[config]
     parts = set(conf.get("parts", ["robot"]))
 

@@ -74,7 +74,7 @@ def default_update_setup(model: Any) -> UpdateSetup:
                        file=f"generated from the regions of {model.file}")
 
 
-def update_setup_for(model_path: str | Path | None, parameters: str | Path | None = None, *, config: str = "free") -> tuple[UpdateSetup, Any]:
+def update_setup_for(model_path: str | Path | None, parameters: str | Path | None = None, *, config: str | None = None) -> tuple[UpdateSetup, Any]:
     """The parameter file given, else the one the model file declares, else the generated
     default; with the model loaded in the configuration the setup asks for.
 

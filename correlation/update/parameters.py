@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal, Mapping
 
@@ -110,7 +110,7 @@ class Parameter:
 class UpdateSettings:
     """Settings of the continuous update (see :func:`correlation.update.sensitivity.update_parameters`)."""
 
-    config: str = "free"
+    config: str | None = None  # None: the model file's own (its [model] configuration, else its first)
     modes: int = 20
     band_hz: tuple[float, float] = (0.0, math.inf)
     min_macx: float = 0.5
@@ -352,6 +352,8 @@ def load_update_setup(path: str | Path, model: Any = None) -> UpdateSetup:
         raise ModelError(f"unknown setting(s) {sorted(extra)}; allowed: {sorted(allowed)}", file=file, record="update", field=sorted(extra)[0])
     try:
         settings = UpdateSettings(**{k: (tuple(v) if k == "band_hz" else v) for k, v in up.items()})
+        if settings.config is None and model is not None:
+            settings = replace(settings, config=model.config)
     except (InputError, TypeError) as err:
         f = getattr(err, "field", None)
         raise ModelError(getattr(err, "message", str(err)), file=file, record="update", field=f) from err

@@ -15,9 +15,9 @@ paired with the model's lower mode of that description and the upper with the up
 columns of Table A1 list them; ``"interval"`` takes the range as an interval that any model value
 inside matches exactly (zero residual), and a value outside is compared with the nearer end.
 
-Which spring. The `spring-test` configuration of the shipped Rollo model clamps the robot's own
-module spring, which cannot reach Table A1 (docs/model.md: its axial mode is at 16 Hz against
-95 Hz). The search therefore runs by default on the compact spring fitted to Table A1's Num.
+Which spring. The spring-test configuration of the shipped Rollo model (the one its ``[model]``
+table names under ``spring_test``) clamps the robot's own module spring, which cannot reach
+Table A1 (docs/model.md: its axial mode is at 16 Hz against 95 Hz). The search therefore runs by default on the compact spring fitted to Table A1's Num.
 column (``data/models/spring_test_a1.toml``), see docs/updating.md for what it finds on each.
 """
 
@@ -410,7 +410,8 @@ def search_inactive_spires(
         The measured spring test, or the path of its CSV table (see :func:`read_spring_test`);
         default Table A1's *Exp.* column.
     model_path
-        Model file with a ``spring-test`` configuration; default the shipped Rollo model.
+        Model file whose ``[model]`` table names its spring-test configuration (``spring_test``);
+        default the shipped Rollo model.
     overrides
         ``"compact"`` (default): the compact spring fitted to Table A1
         (:func:`compact_spring_overrides`); ``"robot"``: the model file's own module spring; or a
@@ -430,7 +431,7 @@ def search_inactive_spires(
     SpiresSearch
         Every candidate's residuals and the best one (``.n_inactive``).
     """
-    from correlation.fe.model import load_model
+    from correlation.fe.model import declared_configuration, load_model
 
     if range_rule not in RANGE_RULES:
         raise InputError(f"range_rule must be one of {RANGE_RULES}; got {range_rule!r}", field="range_rule")
@@ -447,10 +448,10 @@ def search_inactive_spires(
         ov = {k: float(v) for k, v in overrides.items()}
     if not (math.isfinite(step) and step > 0) or not (math.isfinite(max_inactive) and max_inactive >= 0):
         raise InputError(f"need step > 0 and max_inactive >= 0; got step {step}, max_inactive {max_inactive}", field="step")
-    model = load_model(model_path, config="spring-test", overrides=ov)
+    model = load_model(model_path, config=declared_configuration(model_path, "spring_test"), overrides=ov)
     if spring is None:
         if len(model.springs) != 1:
-            raise InputError(f"the spring-test configuration has {len(model.springs)} springs; name one ({', '.join(model.springs)})", file=model.file, field="spring")
+            raise InputError(f"the spring-test configuration {model.config!r} has {len(model.springs)} springs; name one ({', '.join(model.springs)})", file=model.file, field="spring")
         spring = next(iter(model.springs))
     elif spring not in model.springs:
         raise InputError(f"no spring {spring!r}; known: {', '.join(model.springs)}", file=model.file, field="spring")

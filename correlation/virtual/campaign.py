@@ -182,7 +182,7 @@ def load_campaign(path: str | Path | None = None) -> Campaign:
     model_path = Path(model_ref) if Path(model_ref).is_absolute() else (path.parent / model_ref)
     if not model_path.is_file():
         model_path = data_path(*Path(model_ref).parts)
-    config = _get(head, "config", str, file=file, record="campaign", default="free")
+    config = _get(head, "config", str, file=file, record="campaign", default=None)
     try:
         nominal = load_model(model_path, config=config)
     except ModelError:
@@ -305,7 +305,7 @@ def load_campaign(path: str | Path | None = None) -> Campaign:
         file=file,
         description=_get(head, "description", str, file=file, record="campaign", default=""),
         model_file=str(model_path),
-        config=config,
+        config=nominal.config,
         effects=tuple(effects),
         rayleigh=rayleigh,
         sensors=tuple(sensors),
