@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from correlation.absorber.design import default_band, design_absorber, walking_study
+from correlation.absorber.reference import declared_reference
 from correlation.absorber.tmd import couple_absorber, den_hartog, head_transfer, objective_map
 from correlation.absorber.walking import PiecewiseLinear, mission_forces, simulate
 from correlation.fe.model import load_model
@@ -71,7 +72,7 @@ def main() -> None:
     target = study.target
     m_a = 0.01 * study.reference_mass
     dh = den_hartog(m_a, target.modal_mass, target.frequency)
-    band = default_band(target.frequency)
+    band = default_band(target.frequency, declared_reference(model))
     transfer = head_transfer(study.system, np.linspace(*band, 400), wheels=study.walking.excitation_labels)
     k = dh.absorber.stiffness * np.geomspace(0.4, 2.5, 100)
     c = dh.absorber.damping * np.geomspace(0.1, 5.0, 100)
@@ -80,7 +81,7 @@ def main() -> None:
     design = design_absorber(study)
     design_s = time.perf_counter() - t0
     t0 = time.perf_counter()
-    forces = mission_forces(study.system, feet=study.feet)
+    forces = mission_forces(study.system, study.mission, feet=study.feet)
     mission_s = time.perf_counter() - t0
     walk_s, before = _median(lambda: simulate(study.system, forces, duration=20.0, dt=0.002), args.repeat)
     coupled = couple_absorber(study.system, design.absorber)

@@ -12,12 +12,14 @@ from pathlib import Path
 import numpy as np
 
 from correlation.absorber.design import design_absorber, evaluate, walk, walking_study
-from correlation.absorber.statespace import PAPER_RAYLEIGH, WalkingDamping, relative_fit_rayleigh
+from correlation.absorber.reference import declared_reference
+from correlation.absorber.statespace import WalkingDamping, relative_fit_rayleigh
 from correlation.absorber.study import run_absorber_study
-from correlation.absorber.walking import PAPER_MISSION
 from correlation.fe.model import load_model
 
 HERE = Path(__file__).parent
+#: The paper's α, β (Appendix B), as Rollo's model file cites them ([absorber.reference] rayleigh).
+PAPER_RAYLEIGH = declared_reference().rayleigh
 
 
 def pct(x: float) -> str:
@@ -116,7 +118,7 @@ def main() -> None:
     from correlation.absorber.walking import rms
 
     for ramp in (0.05, 0.1, 0.25, 0.5):
-        mission = replace(PAPER_MISSION, ramp=ramp, hold=1.0 + 2 * (0.25 - ramp))
+        mission = replace(base.mission, ramp=ramp, hold=1.0 + 2 * (0.25 - ramp))
         cmp = walk(base, design.absorber, mission=mission)
         rigid = rms(nonoscillatory_part(base.system, cmp.forces, duration=mission.duration, dt=0.002))
         lines.append(f"| {ramp:g} | {cmp.rms_before:.4f} | {cmp.rms_after:.4f} | {pct(1 - cmp.rms_after / cmp.rms_before)} | {rigid:.4f} | {1e3 * cmp.stroke_max:.2f} |")

@@ -61,12 +61,11 @@ from .tmd import (
     resonance_sum,
     split_poles,
 )
+from .reference import Reference, read_reference
 from .walking import Mission, PiecewiseLinear, Response, declared_mission, mission_forces, rms, simulate
 
 __all__ = [
-    "PAPER_TARGET_ZETA",
-    "PAPER_BAND",
-    "PAPER_TARGET_HZ",
+    "DEFAULT_BAND_RATIO",
     "TargetMode",
     "WalkingStudy",
     "walking_study",
@@ -85,11 +84,10 @@ __all__ = [
     "evaluate",
 ]
 
-#: Paper, Section 4.2: the on-floor head mode, 4.1 Hz, ζ = 2.2 % (Rollo's model file declares
-#: this ζ as its target's); the objective band 2–6 Hz.
-PAPER_TARGET_HZ = 4.1
-PAPER_TARGET_ZETA = 0.022
-PAPER_BAND = (2.0, 6.0)
+#: The objective band of a model that cites no reference band, as multiples of its target
+#: mode's frequency: from an octave below it to half again above (the split modes of a 1 % absorber
+#: lie well inside; Rollo's file cites the paper's 2–6 Hz around 4.1 Hz, 0.49–1.46 ×).
+DEFAULT_BAND_RATIO = (0.5, 1.5)
 
 
 @dataclass(frozen=True)
@@ -152,8 +150,7 @@ class WalkingStudy:
 
     @property
     def mission(self) -> Mission:
-        """The mission the model file declares (``[absorber]`` ``mission``; Rollo's is the paper's,
-        :data:`~correlation.absorber.walking.PAPER_MISSION`).
+        """The mission the model file declares (``[absorber]`` ``mission``; Rollo's is the paper's).
 
         Raises
         ------
@@ -332,10 +329,14 @@ class AbsorberDesign:
         return coupled_response(self.transfer, a.mass, a.stiffness, a.damping)["inertance"]
 
 
-def default_band(target_frequency: float) -> tuple[float, float]:
-    """The paper's 2–6 Hz around its 4.1 Hz head mode, scaled to the model's head mode."""
-    r = target_frequency / PAPER_TARGET_HZ
-    return (PAPER_BAND[0] * r, PAPER_BAND[1] * r)
+def default_band(target_frequency: float, reference: Reference | None = None) -> tuple[float, float]:
+    """The objective band (Hz): the reference's band around its target mode (``band_hz``,
+    ``target_hz`` of the model file's ``[absorber.reference]``) scaled to the model's target mode,
+    else :data:`DEFAULT_BAND_RATIO` × the target mode's frequency."""
+    if reference is not None and reference.band_hz is not None and reference.target_hz is not None:
+        r = target_frequency / reference.target_hz
+        return (reference.band_hz[0] * r, reference.band_hz[1] * r)
+    return (DEFAULT_BAND_RATIO[0] * target_frequency, DEFAULT_BAND_RATIO[1] * target_frequency)
 
 
 def design_absorber(
@@ -360,8 +361,8 @@ def design_absorber(
         ``m_a = mass_fraction × total_mass`` (kg); ``total_mass`` defaults to
         :attr:`WalkingStudy.reference_mass` (the model file's ``reference_mass``, else the model's mass).
     band
-        Objective band (Hz); default the paper's 2–6 Hz scaled to the head mode
-        (``(2, 6) × f_head / 4.1 Hz``: the band holds the head resonance as in the paper).
+        Objective band (Hz); default :func:`default_band` (Rollo: the paper's 2–6 Hz scaled to the
+        head mode, ``(2, 6) × f_head / 4.1 Hz``: the band holds the head resonance as in the paper).
     grid, stiffness_range, damping_range
         The map: ``grid[0]`` stiffnesses geometrically spaced over ``stiffness_range × k_DH``,
         ``grid[1]`` dampings over ``damping_range × c_DH`` (Den Hartog's values).
@@ -373,7 +374,9 @@ def design_absorber(
     m_tot = study.reference_mass if total_mass is None else float(total_mass)
     m_a = mass_fraction * m_tot
     target = study.target
-    band = default_band(target.frequency) if band is None else (float(band[0]), float(band[1]))
+    if band is None:
+        band = default_band(target.frequency, read_reference(study.walking.declaration.reference, file=study.walking.model.file))
+    band = (float(band[0]), float(band[1]))
     if not 0 < band[0] < target.frequency < band[1]:
         warnings.warn(f"the band {band[0]:.3g}–{band[1]:.3g} Hz does not hold the head mode ({target.frequency:.3g} Hz)", ModalcorrWarning, stacklevel=2)
     dh = den_hartog(m_a, target.modal_mass, target.frequency)

@@ -45,21 +45,23 @@ def clean_json(value: Any) -> Any:
 
 
 def design_frame(study: Any) -> Any:
-    """The design table (quantity, ours, paper, target) as a DataFrame of text (the store's
-    ``absorber/design``, the report's table)."""
+    """The design table (:attr:`~correlation.absorber.study.AbsorberStudy.columns`: quantity, ours,
+    the reference's column where the model file cites one, target) as a DataFrame of text (the
+    store's ``absorber/design``, the report's table)."""
     import pandas as pd
 
-    return pd.DataFrame([[str(v) for v in row] for row in study.table()], columns=["quantity", "ours", "paper", "target"])
+    return pd.DataFrame([[str(v) for v in row] for row in study.table()], columns=list(study.columns))
 
 
 def _write_tables(study, out: Path) -> None:
     rows = study.table()
+    columns = list(study.columns)
     with open(out / "design.csv", "w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh)
-        writer.writerow(["quantity", "ours", "paper", "target"])
+        writer.writerow(columns)
         writer.writerows(rows)
-    lines = ["| quantity | ours | paper | target |", "| --- | --- | --- | --- |"]
-    lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
+    lines = ["| " + " | ".join(columns) + " |", "|" + " --- |" * len(columns)]
+    lines += ["| " + " | ".join(str(v) for v in row) + " |" for row in rows]
     (out / "design.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 

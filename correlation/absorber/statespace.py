@@ -55,7 +55,6 @@ from correlation.fe.model import AbsorberDeclaration, FEModel
 
 __all__ = [
     "WalkingDamping",
-    "PAPER_RAYLEIGH",
     "relative_fit_rayleigh",
     "WalkingModel",
     "walking_model",
@@ -73,10 +72,6 @@ __all__ = [
 
 Quantity = Literal["displacement", "velocity", "acceleration"]
 _QUANTITIES = ("displacement", "velocity", "acceleration")
-
-#: Lisitano et al. (2021), Appendix B: α = 3.31 rad/s, β = 0.0005 s/rad (fit to Table 1).
-PAPER_RAYLEIGH: tuple[float, float] = (3.31, 5.0e-4)
-
 
 @functools.lru_cache(maxsize=1)
 def relative_fit_rayleigh() -> tuple[float, float]:

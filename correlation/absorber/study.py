@@ -21,7 +21,6 @@ import numpy as np
 from correlation.fe.model import FEModel, load_model, read_absorber_declaration
 
 from .design import (
-    PAPER_TARGET_ZETA,
     AbsorberDesign,
     Constraints,
     Evaluation,
@@ -33,20 +32,13 @@ from .design import (
     walk,
     walking_study,
 )
+from .reference import declared_reference
 from .spring_sizing import SpringCheck, SpringDesign, check_spring, size_springs, wire_for_rate
-from .statespace import PAPER_RAYLEIGH, ModalSystem, WalkingDamping
+from .statespace import ModalSystem, WalkingDamping
 from .tmd import TARGET, couple_absorber
 from .walking import Mission, PiecewiseLinear, rms, simulate
 
-__all__ = ["AbsorberStudy", "run_absorber_study", "load_declared", "PAPER", "nonoscillatory_part"]
-
-#: The paper's numbers (Lisitano et al. 2021, Section 4.2–4.3) for the comparison columns.
-PAPER: dict[str, Any] = {
-    "m_a": 0.3, "k_a": 158.2, "c_a": 3.2, "f_low_hz": 3.3, "zeta_low": 0.127, "f_high_hz": 4.6, "zeta_high": 0.146,
-    "rms_before": 0.55, "rms_after": 0.34, "stroke_mm": 3.0, "cog_rise_cm": 0.5, "mass_fraction": 0.01,
-    "target_hz": 4.1, "target_zeta": 0.022, "peak_reduction": 10.0,
-    "spring": {"d": 1.24e-3, "D": 8e-3, "n_active": 3, "rate": 39.25, "count": 4},
-}
+__all__ = ["AbsorberStudy", "run_absorber_study", "load_declared", "nonoscillatory_part"]
 
 
 def load_declared(path: str | Path | None = None, *, overrides: Any = None) -> FEModel:
@@ -92,16 +84,17 @@ class AbsorberStudy:
     rigid_rms: float
     vibration_rms: tuple[float, float]
     springs: SpringDesign
-    paper_spring: SpringCheck
-    paper_spring_wire: float
-    literal: Evaluation
-    literal_design: AbsorberDesign
+    paper_spring: SpringCheck | None
+    paper_spring_wire: float | None
+    literal: Evaluation | None
+    literal_design: AbsorberDesign | None
     truth: Evaluation | None
     truth_target: Any
     oracle: Evaluation | None
     updated_design: AbsorberDesign | None
     updated_truth: Evaluation | None
     timings: dict[str, float] = field(default_factory=dict)
+    reference: Any = None  # the model file's [absorber.reference] (correlation.absorber.reference.Reference), None if it cites none
 
     def summary(self) -> dict[str, Any]:
         """The command-line contract's JSON object (SI units unless the key says otherwise)."""
@@ -174,12 +167,12 @@ class AbsorberStudy:
                 "free_length_mm": 1e3 * self.springs.free_length, "stress_mpa": self.springs.stress / 1e6,
                 "allowable_mpa": self.springs.allowable / 1e6, "design_stroke_mm": 1e3 * self.springs.stroke,
             },
-            "paper_spring": {
+            "paper_spring": None if self.paper_spring is None else {
                 "stated_rate": self.paper_spring.stated_rate, "computed_rate": self.paper_spring.computed_rate,
                 "consistent": self.paper_spring.consistent, "wire_for_stated_rate_mm": 1e3 * self.paper_spring_wire,
             },
-            "literal_rayleigh": {
-                "alpha": PAPER_RAYLEIGH[0], "beta": PAPER_RAYLEIGH[1],
+            "literal_rayleigh": None if self.literal is None else {
+                "alpha": self.literal.study.damping.alpha, "beta": self.literal.study.damping.beta,
                 "target_zeta": self.literal.study.target.zeta, "target_hz": self.literal.study.target.frequency,
                 "nominal_design": evaluation(self.literal),
                 "own_design": {"k_a": self.literal_design.absorber.stiffness, "c_a": self.literal_design.absorber.damping,
@@ -191,51 +184,100 @@ class AbsorberStudy:
                 "updated_design": evaluation(self.updated_truth),
                 "oracle_design_reference_only": evaluation(self.oracle),
             },
-            "paper": PAPER,
+            "paper": None if self.reference is None else self.reference.to_dict(),
             "timings_s": self.timings,
         }
         return out
 
-    def table(self) -> list[tuple[str, str, str, str]]:
-        """Rows (quantity, ours, paper, target / verdict) for the design-and-constraints table."""
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """The design table's columns: a ``paper`` column only where the model file cites a reference."""
+        return ("quantity", "ours", "paper", "target") if self.reference is not None else ("quantity", "ours", "target")
+
+    def table(self) -> list[tuple[str, ...]]:
+        """Rows of the design-and-constraints table, one entry per :attr:`columns`: the study's
+        numbers, the reference's beside them and the verdicts against the reference's targets
+        where the model file cites one (``[absorber.reference]``), the study's own constraints
+        (mass, stroke, centre of gravity, locomotion) for every model."""
         s = self.summary()
         c = self.constraints
+        ref = self.reference
         ok = lambda b: "met" if b else "NOT met"
+        both = lambda *v: all(x is not None for x in v)
+        tgt = s["target_mode"]
         # a ζ that the contact damping was solved for is true by construction: say so
         calibrated = self.design.study.damping.calibrated_zeta
-        zeta_verdict = (f"calibrated (the contacts' damping is solved for ζ {100 * calibrated:.1f} %)" if calibrated is not None
-                        else ok(abs(s["target_mode"]["zeta"] - PAPER_TARGET_ZETA) < 1e-3))
+        goal_zeta = ref.target_zeta if ref is not None and ref.target_zeta is not None else self.design.study.walking.declaration.target_zeta
+        head = []
+        if ref is not None and both(ref.target_hz, ref.target_within_hz):
+            head.append(f"≈ {ref.target_hz:g} Hz: " + ok(abs(tgt["f_hz"] - ref.target_hz) < ref.target_within_hz))
+        if calibrated is not None:
+            head.append(f"ζ {100 * calibrated:g} %: calibrated (the contacts' damping is solved for ζ {100 * calibrated:.1f} %)")
+        elif goal_zeta is not None:
+            head.append(f"ζ {100 * goal_zeta:g} %: " + ok(abs(tgt["zeta"] - goal_zeta) < 1e-3))
+        cited = {}  # quantity → the reference's value, as printed
+        if ref is not None:
+            r = ref
+            cited = {
+                "model head mode": f"{r.target_hz:g} Hz" + (f", ζ {100 * r.target_zeta:g} %" if r.target_zeta is not None else "") if r.target_hz is not None else "",
+                "effective mass at the head (z)": f"≈ {r.modal_mass_kg[0]:g}–{r.modal_mass_kg[1]:g} kg (implied)" if r.modal_mass_kg else "",
+                "objective band": f"{r.band_hz[0]:g}–{r.band_hz[1]:g} Hz" if r.band_hz else "",
+                "m_a": (f"{r.m_a:g} kg" + (f" ({100 * r.mass_fraction:g} % of {r.m_a / r.mass_fraction:g} kg)" if r.mass_fraction else "")) if r.m_a else "",
+                "μ = m_a / m_eff": f"≈ {r.mu[0]:g}–{r.mu[1]:g}" if r.mu else "",
+                "optimised k_a": f"{r.k_a:g} N/m" if r.k_a else "",
+                "optimised c_a": f"{r.c_a:g} N·s/m" if r.c_a else "",
+                "split poles": f"{r.split_hz[0]:g} Hz / {100 * r.split_zeta[0]:g} %, {r.split_hz[1]:g} Hz / {100 * r.split_zeta[1]:g} %" if both(r.split_hz, r.split_zeta) else "",
+                "FRF peak reduction (Σ wheel→head inertance)": f"≈ {r.peak_reduction:g}×" if r.peak_reduction else "",
+                "head RMS (walk)": f"{r.rms_before:g} → {r.rms_after:g} m/s² (−{100 * (1 - r.rms_after / r.rms_before):.0f} %)" if both(r.rms_before, r.rms_after) else "",
+                "absorber stroke": f"< {r.stroke_mm:g} mm" if r.stroke_mm else "",
+                "centre of gravity": f"{r.cog_cm[0]:g} → {r.cog_cm[1]:g} cm" if r.cog_cm else "",
+                "locomotion change (max |Δ wheel z|)": f"“{r.locomotion}”" if r.locomotion else "",
+                "springs": (f"{r.spring.count} × ({1e3 * r.spring.d:g} mm wire, {1e3 * r.spring.D:g} mm helix, {r.spring.n_active:g} turns) "
+                            f"stated {r.spring.rate:g} N/m") if r.spring else "",
+            }
+        zmin = None if ref is None else ref.split_zeta_min
+        peak = None if ref is None else ref.peak_reduction
+        rms_goal = None if ref is None else ref.rms_reduction
         rows = [
-            ("model head mode", f"{s['target_mode']['f_hz']:.3f} Hz, ζ {100 * s['target_mode']['zeta']:.2f} %", "4.1 Hz, ζ 2.2 %", "≈ 4.1 Hz: " + ok(abs(s["target_mode"]["f_hz"] - 4.1) < 0.4) + f"; ζ 2.2 %: {zeta_verdict}"),
-            ("effective mass at the head (z)", f"{s['target_mode']['modal_mass']:.3f} kg", "≈ 1.8–2.5 kg (implied)", ""),
-            ("objective band", f"{s['band_hz'][0]:.3f}–{s['band_hz'][1]:.3f} Hz", "2–6 Hz", ""),
-            ("m_a", f"{s['m_a']:.4f} kg ({100 * s['mass_fraction']:.2f} %)", "0.3 kg (1 % of 30 kg)", f"≤ 1 %: {ok(c.mass_ok)}"),
-            ("μ = m_a / m_eff", f"{s['den_hartog']['mu']:.4f}", "≈ 0.12–0.17", ""),
-            ("Den Hartog k_a, c_a", f"{s['den_hartog']['k_a']:.3f} N/m, {s['den_hartog']['c_a']:.4f} N·s/m", "", ""),
-            ("optimised k_a", f"{s['k_a']:.3f} N/m", "158.2 N/m", ""),
-            ("optimised c_a", f"{s['c_a']:.4f} N·s/m", "3.2 N·s/m", ""),
-            ("split poles", f"{s['f_low_hz']:.3f} Hz / {100 * s['zeta_low']:.1f} %, {s['f_high_hz']:.3f} Hz / {100 * s['zeta_high']:.1f} %", "3.3 Hz / 12.7 %, 4.6 Hz / 14.6 %", f"ζ > 10 %: {ok(min(s['zeta_low'], s['zeta_high']) > 0.10)}"),
-            ("FRF peak reduction (Σ wheel→head inertance)", f"{s['peak_reduction']:.2f}×", "≈ 10×", f"≥ 10×: {ok(s['peak_reduction'] >= 10)}"),
-            ("head RMS (walk)", f"{s['rms_before']:.4f} → {s['rms_after']:.4f} m/s² ({-100 * s['rms_reduction']:.1f} %)", "0.55 → 0.34 m/s² (−38 %)", f"≥ 38 %: {ok(s['rms_reduction'] >= 0.38)}"),
-            ("head RMS of the rigid-body motion alone", f"{s['rms_rigid_body']:.4f} m/s²", "", "what no absorber removes"),
-            ("head RMS of the oscillatory part (head − rigid-body part)", f"{s['rms_vibration_before']:.4f} → {s['rms_vibration_after']:.4f} m/s² ({-100 * (1 - s['rms_vibration_after'] / s['rms_vibration_before']):.1f} %)", "", "not the target's measure"),
-            ("absorber stroke", f"{s['stroke_mm']:.2f} mm", "< 3 mm", f"≤ {1e3 * c.stroke_limit:g} mm: {ok(c.stroke_ok)}"),
-            ("centre of gravity", f"{100 * c.cog_height_before:.2f} → {100 * c.cog_height_after:.2f} cm (+{s['cog_rise_cm']:.2f} cm)", "25 → 25.5 cm", f"rise ≤ 3 cm: {ok(c.cog_ok)}"),
-            ("locomotion change (max |Δ wheel z|)", f"{1e3 * c.locomotion_change:.3f} mm", "“almost the same”", f"≤ {1e3 * c.locomotion_limit:g} mm: {ok(c.locomotion_ok)}"),
-            ("springs", self.springs.describe(), "4 × (1.24 mm wire, 8 mm helix, 3 turns) stated 39.25 N/m", ""),
-            ("paper's spring check", self.paper_spring.message(), "", f"wire for the stated rate: {1e3 * self.paper_spring_wire:.3f} mm"),
-            ("literal α/β: head mode", f"ζ {100 * s['literal_rayleigh']['target_zeta']:.2f} % at {s['literal_rayleigh']['target_hz']:.3f} Hz", "", ""),
-            ("literal α/β: nominal design", f"peak ×{s['literal_rayleigh']['nominal_design']['peak_reduction']:.2f}, RMS {-100 * s['literal_rayleigh']['nominal_design']['rms_reduction']:.1f} %", "", ""),
+            ("model head mode", f"{tgt['f_hz']:.3f} Hz, ζ {100 * tgt['zeta']:.2f} %", "; ".join(head)),
+            ("effective mass at the head (z)", f"{tgt['modal_mass']:.3f} kg", ""),
+            ("objective band", f"{s['band_hz'][0]:.3f}–{s['band_hz'][1]:.3f} Hz", ""),
+            ("m_a", f"{s['m_a']:.4f} kg ({100 * s['mass_fraction']:.2f} %)", f"≤ {100 * c.mass_limit:g} %: {ok(c.mass_ok)}"),
+            ("μ = m_a / m_eff", f"{s['den_hartog']['mu']:.4f}", ""),
+            ("Den Hartog k_a, c_a", f"{s['den_hartog']['k_a']:.3f} N/m, {s['den_hartog']['c_a']:.4f} N·s/m", ""),
+            ("optimised k_a", f"{s['k_a']:.3f} N/m", ""),
+            ("optimised c_a", f"{s['c_a']:.4f} N·s/m", ""),
+            ("split poles", f"{s['f_low_hz']:.3f} Hz / {100 * s['zeta_low']:.1f} %, {s['f_high_hz']:.3f} Hz / {100 * s['zeta_high']:.1f} %",
+             "" if zmin is None else f"ζ > {100 * zmin:g} %: {ok(min(s['zeta_low'], s['zeta_high']) > zmin)}"),
+            ("FRF peak reduction (Σ wheel→head inertance)", f"{s['peak_reduction']:.2f}×", "" if peak is None else f"≥ {peak:g}×: {ok(s['peak_reduction'] >= peak)}"),
+            ("head RMS (walk)", f"{s['rms_before']:.4f} → {s['rms_after']:.4f} m/s² ({-100 * s['rms_reduction']:.1f} %)",
+             "" if rms_goal is None else f"≥ {100 * rms_goal:g} %: {ok(s['rms_reduction'] >= rms_goal)}"),
+            ("head RMS of the rigid-body motion alone", f"{s['rms_rigid_body']:.4f} m/s²", "what no absorber removes"),
+            ("head RMS of the oscillatory part (head − rigid-body part)", f"{s['rms_vibration_before']:.4f} → {s['rms_vibration_after']:.4f} m/s² ({-100 * (1 - s['rms_vibration_after'] / s['rms_vibration_before']):.1f} %)", "not the target's measure"),
+            ("absorber stroke", f"{s['stroke_mm']:.2f} mm", f"≤ {1e3 * c.stroke_limit:g} mm: {ok(c.stroke_ok)}"),
+            ("centre of gravity", f"{100 * c.cog_height_before:.2f} → {100 * c.cog_height_after:.2f} cm (+{s['cog_rise_cm']:.2f} cm)", f"rise ≤ {100 * c.cog_rise_limit:g} cm: {ok(c.cog_ok)}"),
+            ("locomotion change (max |Δ wheel z|)", f"{1e3 * c.locomotion_change:.3f} mm", f"≤ {1e3 * c.locomotion_limit:g} mm: {ok(c.locomotion_ok)}"),
+            ("springs", self.springs.describe(), ""),
         ]
+        if self.paper_spring is not None:
+            rows.append(("paper's spring check", self.paper_spring.message(), f"wire for the stated rate: {1e3 * self.paper_spring_wire:.3f} mm"))
+        if self.literal is not None:
+            rows += [
+                ("literal α/β: head mode", f"ζ {100 * s['literal_rayleigh']['target_zeta']:.2f} % at {s['literal_rayleigh']['target_hz']:.3f} Hz", ""),
+                ("literal α/β: nominal design", f"peak ×{s['literal_rayleigh']['nominal_design']['peak_reduction']:.2f}, RMS {-100 * s['literal_rayleigh']['nominal_design']['rms_reduction']:.1f} %", ""),
+            ]
         if self.truth is None:
-            return rows + [("truth", "—", "", "no campaign of this model: nothing to prove the design on")]
-        rows += [
-            ("truth: head mode", f"{s['truth']['target_mode']['f_hz']:.3f} Hz, ζ {100 * s['truth']['target_mode']['zeta']:.2f} %", "", ""),
-            ("truth: nominal design", f"peak ×{s['truth_peak_reduction_nominal_design']:.2f}, RMS {s['truth_rms_before']:.4f} → {s['truth_rms_after_nominal_design']:.4f} m/s²", "", ""),
-            ("truth: updated design", "—" if self.updated_truth is None else f"peak ×{self.updated_truth.peak_reduction:.2f}, RMS {self.updated_truth.rms_before:.4f} → {self.updated_truth.rms_after:.4f} m/s²", "", "needs --updated-model"),
-            ("truth: oracle design (reference only)", f"peak ×{self.oracle.peak_reduction:.2f}, RMS → {self.oracle.rms_after:.4f} m/s²", "", ""),
-        ]
-        return rows
+            rows.append(("truth", "—", "no campaign of this model: nothing to prove the design on"))
+        else:
+            rows += [
+                ("truth: head mode", f"{s['truth']['target_mode']['f_hz']:.3f} Hz, ζ {100 * s['truth']['target_mode']['zeta']:.2f} %", ""),
+                ("truth: nominal design", f"peak ×{s['truth_peak_reduction_nominal_design']:.2f}, RMS {s['truth_rms_before']:.4f} → {s['truth_rms_after_nominal_design']:.4f} m/s²", ""),
+                ("truth: updated design", "—" if self.updated_truth is None else f"peak ×{self.updated_truth.peak_reduction:.2f}, RMS {self.updated_truth.rms_before:.4f} → {self.updated_truth.rms_after:.4f} m/s²", "needs --updated-model"),
+                ("truth: oracle design (reference only)", f"peak ×{self.oracle.peak_reduction:.2f}, RMS → {self.oracle.rms_after:.4f} m/s²", ""),
+            ]
+        if ref is None:
+            return rows
+        return [(q, ours, cited.get(q, ""), verdict) for q, ours, verdict in rows]
 
 
 def run_absorber_study(
@@ -283,6 +325,7 @@ def run_absorber_study(
         t0 = t1
 
     model = nominal if isinstance(nominal, FEModel) else load_declared(nominal)
+    reference = declared_reference(model)
     study = walking_study(model, damping, count=count, basis=basis, label="nominal")
     lap("nominal_study")
     design = design_absorber(study, mass_fraction=mass_fraction, band=band)
@@ -300,15 +343,19 @@ def run_absorber_study(
     constraints = check_constraints(design, comparison, mission=mission)
     lap("walk")
     springs = size_springs(design.absorber.stiffness, max(stroke_safety * comparison.stroke_max, 1e-3))
-    ps = PAPER["spring"]
-    paper_spring = check_spring(ps["d"], ps["D"], ps["n_active"], ps["rate"])
-    paper_wire = wire_for_rate(ps["rate"], ps["D"], ps["n_active"])
+    paper_spring = paper_wire = None
+    if reference is not None and reference.spring is not None:
+        ps = reference.spring
+        paper_spring = check_spring(ps.d, ps.D, ps.n_active, ps.rate)
+        paper_wire = wire_for_rate(ps.rate, ps.D, ps.n_active)
     lap("springs")
     wheel_c = study.damping.wheel_c
-    lit_study = walking_study(model, WalkingDamping(*PAPER_RAYLEIGH, wheel_c, name="paper's α, β"), count=count, basis=basis, label="literal α/β")
-    literal = evaluate(lit_study, design.absorber, band=design.band, forces=comparison.forces, dt=dt, mission=mission)
-    literal_design = design_absorber(lit_study, mass_fraction=mass_fraction, band=design.band)
-    lap("literal")
+    literal = literal_design = None
+    if reference is not None and reference.rayleigh is not None:
+        lit_study = walking_study(model, WalkingDamping(*reference.rayleigh, wheel_c, name="paper's α, β"), count=count, basis=basis, label="literal α/β")
+        literal = evaluate(lit_study, design.absorber, band=design.band, forces=comparison.forces, dt=dt, mission=mission)
+        literal_design = design_absorber(lit_study, mass_fraction=mass_fraction, band=design.band)
+        lap("literal")
     camp = _campaign_of(campaign, model)
     truth = truth_eval = oracle = None
     if camp is not None:
@@ -327,7 +374,7 @@ def run_absorber_study(
         lap("updated")
     return AbsorberStudy(
         design, comparison, constraints, rigid, vibration, springs, paper_spring, paper_wire, literal, literal_design,
-        truth_eval, None if truth is None else truth.target, oracle, updated_design, updated_truth, timings,
+        truth_eval, None if truth is None else truth.target, oracle, updated_design, updated_truth, timings, reference,
     )
 
 

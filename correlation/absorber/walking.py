@@ -12,8 +12,9 @@ evaluated at every output sample of the segment at once (no time-stepping integr
 discretisation error: the answer is exact at any sampling). Undamped free modes (``q̈ = g(t)``)
 are integrated as the cubic polynomials they are.
 
-The mission (Section 4.1): advance 40 cm and stop in 20 s with 3 right steps and 2 left, by
-alternating horizontal (z) traction forces at the driving-wheel centres. :func:`mission_forces`
+The mission is the model file's (``[absorber]`` ``mission``; Rollo's is the paper's, Section 4.1:
+advance 40 cm and stop in 20 s with 3 right steps and 2 left, by alternating horizontal (z)
+traction forces at the driving-wheel centres). :func:`mission_forces`
 calibrates the pulse amplitudes (traction then braking, on every foot) on the model so that the
 feet stand where the mission puts them, at rest, at the end of every step. Which inputs belong
 to which foot is the model's: the excitation points of its ``[absorber]`` table, by group
@@ -40,7 +41,6 @@ __all__ = [
     "simulate_direct",
     "Step",
     "Mission",
-    "PAPER_MISSION",
     "declared_mission",
     "mission_forces",
     "foot_inputs",
@@ -308,8 +308,9 @@ class Mission:
     (:func:`mission_forces`) so that at the end of every slot the feet stand where the mission
     puts them, at rest. The force of a foot is shared equally by its points (Rollo: its two driving wheels).
 
-    The default (:data:`PAPER_MISSION`) is the paper's: 40 cm in 20 s, 3 right steps and 2 left
-    (right 10 cm, left 20, right 20, left 20, right 10: both feet end 40 cm ahead).
+    A model file declares its mission (``[absorber]`` ``mission``, :func:`declared_mission`);
+    Rollo's is the paper's: 40 cm in 20 s, 3 right steps and 2 left (right 10 cm, left 20, right
+    20, left 20, right 10: both feet end 40 cm ahead).
     """
 
     steps: tuple[Step, ...]
@@ -367,11 +368,6 @@ def declared_mission(declaration: Any) -> Mission | None:
     return Mission(tuple(Step(foot, length) for foot, length in m["steps"]), **{k: v for k, v in m.items() if k != "steps"})
 
 
-PAPER_MISSION = Mission(
-    steps=(Step("right", 0.10), Step("left", 0.20), Step("right", 0.20), Step("left", 0.20), Step("right", 0.10)),
-)
-
-
 def foot_inputs(labels: Sequence[Any], feet: Mapping[str, Sequence[Any]]) -> dict[str, list[int]]:
     """Which inputs (indices into ``labels``) are each foot's (``feet``: foot → input labels)."""
     if not feet:
@@ -412,7 +408,7 @@ def foot_position(response: Response, points: Sequence[Any], quantity: str = "di
     return np.mean([response.get(n, quantity) for n in points], axis=0)
 
 
-def mission_forces(system: ModalSystem, mission: Mission = PAPER_MISSION, *, feet: Mapping[str, Sequence[Any]]) -> PiecewiseLinear:
+def mission_forces(system: ModalSystem, mission: Mission, *, feet: Mapping[str, Sequence[Any]]) -> PiecewiseLinear:
     """Traction and braking forces that make the model walk the mission.
 
     The response is linear in the pulse amplitudes (:class:`Mission`: per step, traction and

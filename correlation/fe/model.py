@@ -108,6 +108,9 @@ class AbsorberDeclaration:
         The service manoeuvre (for a walking robot: its steps), None if the file gives none:
         ``steps`` (a tuple of ``(group, length m)``) and optionally ``slot``, ``delay``, ``ramp``,
         ``hold`` (s), as :class:`correlation.absorber.walking.Mission` takes them.
+    reference
+        The published absorber the file cites (``[absorber.reference]``, as written; read by
+        :func:`correlation.absorber.reference.read_reference`), None if it cites none.
     """
 
     configuration: str
@@ -119,6 +122,7 @@ class AbsorberDeclaration:
     target_zeta: float | None = None
     reference_mass: float | None = None
     mission: Mapping[str, Any] | None = None
+    reference: Mapping[str, Any] | None = None
 
     @property
     def excitation_points(self) -> tuple[str, ...]:
@@ -302,7 +306,7 @@ def _parameters(raw: Mapping[str, Any], overrides: Mapping[str, float], path: Pa
     return params
 
 
-_ABSORBER_KEYS = {"configuration", "target", "excitation", "contact_region", "reference_mass", "mission"}
+_ABSORBER_KEYS = {"configuration", "target", "excitation", "contact_region", "reference_mass", "mission", "reference"}
 _MISSION_TIMES = ("slot", "delay", "ramp", "hold")
 
 
@@ -389,6 +393,9 @@ def _absorber(raw: Mapping[str, Any], params: Mapping[str, float], ctx: _Context
                     raise ctx.error(f"{key} must be >= 0 s; got {value}", record=where, field=key)
                 mission[key] = value
         mission = MappingProxyType(mission)
+    cited = table.get("reference")
+    if cited is not None and not isinstance(cited, dict):
+        raise ctx.error(f"reference must be a table; got {cited!r}", record=rec, field="reference")
     return AbsorberDeclaration(
         configuration,
         name(_require(target, "point", f"{rec}.target", ctx), f"{rec}.target", "point"),
@@ -399,6 +406,7 @@ def _absorber(raw: Mapping[str, Any], params: Mapping[str, float], ctx: _Context
         zeta,
         reference,
         mission,
+        None if cited is None else MappingProxyType(cited),
     )
 
 

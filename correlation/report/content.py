@@ -340,7 +340,9 @@ def _absorber_section(store: Path, out: Path, stages: dict[str, StageInfo], ran:
 
     s = Section("absorber", "Head-vibration absorber")
     if "absorber/design" in stages:
-        s.tables.append(("Design and constraints, beside the paper's values", read_stage(store, "absorber/design")))
+        design = read_stage(store, "absorber/design")
+        cited = "paper" in design.columns  # the model file cites a reference ([absorber.reference])
+        s.tables.append(("Design and constraints, beside the paper's values" if cited else "Design and constraints", design))
     else:
         summary = read_stage(store, "absorber/summary")
         rows = [(k, v) for k, v in summary.items() if not isinstance(v, (dict, list))]

@@ -15,7 +15,7 @@ import pytest
 from correlation.absorber.design import walking_study
 from correlation.absorber.statespace import walking_model
 from correlation.absorber.study import load_declared, run_absorber_study
-from correlation.absorber.walking import PAPER_MISSION, declared_mission, foot_position, simulate
+from correlation.absorber.walking import Mission, Step, declared_mission, foot_position, simulate
 from correlation.fe.model import load_model, read_absorber_declaration
 from ema import InputError, ModelError
 
@@ -30,7 +30,7 @@ def test_rollo_declares_the_papers_absorber_set_up():
     assert (d.configuration, d.target, d.target_direction, d.target_zeta) == ("walking", "head_point", 3, 0.022)
     assert dict(d.excitation) == {"left": ("wheel_in_left", "wheel_out_left"), "right": ("wheel_in_right", "wheel_out_right")}
     assert (d.excitation_direction, d.contact_region, d.reference_mass) == (3, "wheel_contacts", 30.0)
-    assert declared_mission(d) == PAPER_MISSION
+    assert declared_mission(d) == Mission((Step("right", 0.10), Step("left", 0.20), Step("right", 0.20), Step("left", 0.20), Step("right", 0.10)))
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +50,7 @@ def test_the_whole_study_runs_on_a_structure_without_rollos_names(toy_study):
     assert lo < study.target.frequency < hi and toy_study.design.peak_reduction > 1.2
     # no campaign tests this model: there is no truth to prove the design on, and the table says so
     assert toy_study.truth is None and toy_study.summary()["truth"]["target_mode"] is None
-    assert toy_study.table()[-1][0] == "truth" and "no campaign of this model" in toy_study.table()[-1][3]
+    assert toy_study.table()[-1][0] == "truth" and "no campaign of this model" in toy_study.table()[-1][-1]
 
 
 def test_the_declared_mission_is_walked(toy_study):
@@ -115,3 +115,49 @@ def test_without_a_declared_mission_the_walk_asks_for_one(tmp_path):
     with pytest.raises(InputError, match="declares no \\[absorber\\] mission") as err:
         walk(study)
     assert err.value.field == "mission"
+
+
+def test_a_model_that_cites_no_reference_shows_no_rollo_number(toy_study, tmp_path):
+    # the toy file has no [absorber.reference]: no paper column, no verdict against the paper's
+    # 4.1 Hz / 158.2 N/m / −38 %, no paper's spring check, no literal α/β study
+    from correlation.absorber.outputs import design_frame, write_absorber_outputs
+
+    assert toy_study.reference is None and toy_study.columns == ("quantity", "ours", "target")
+    assert toy_study.paper_spring is None and toy_study.literal is None
+    summary = toy_study.summary()
+    assert summary["paper"] is None and summary["literal_rayleigh"] is None and summary["paper_spring"] is None
+    rows = toy_study.table()
+    assert all(len(r) == 3 for r in rows)
+    text = "\n".join(" | ".join(r) for r in rows)
+    for rollo in ("4.1", "158.2", "3.2 N", "30 kg", "0.55", "38 %", "≥ 10×", "39.25", "paper", "literal"):
+        assert rollo not in text, rollo
+    # the study's own constraints are judged for every model; the head-mode row says what its ζ is
+    verdicts = {r[0]: r[2] for r in rows}
+    assert verdicts["m_a"] == "≤ 1 %: met" and verdicts["absorber stroke"].startswith("≤ 3 mm: ")
+    assert verdicts["model head mode"] == "ζ 8 %: calibrated (the contacts' damping is solved for ζ 8.0 %)"
+    # the band is DEFAULT_BAND_RATIO × the toy's target mode
+    f = toy_study.design.study.target.frequency
+    assert toy_study.design.band == pytest.approx((0.5 * f, 1.5 * f), rel=1e-12)
+    assert list(design_frame(toy_study).columns) == ["quantity", "ours", "target"]
+    write_absorber_outputs(toy_study, tmp_path, figures=False)
+    assert (tmp_path / "design.csv").read_text(encoding="utf-8").splitlines()[0] == "quantity,ours,target"
+    assert (tmp_path / "design.md").read_text(encoding="utf-8").splitlines()[:2] == ["| quantity | ours | target |", "| --- | --- | --- |"]
+
+
+def test_a_model_citing_its_own_reference_is_judged_on_it(toy_study):
+    # the same study with a reference of its own: its numbers in the paper column and its targets
+    from dataclasses import replace
+
+    from correlation.absorber.reference import Reference
+
+    f = toy_study.design.study.target.frequency
+    peak = toy_study.design.peak_reduction
+    near = replace(toy_study, reference=Reference("a toy reference", target_hz=round(1.02 * f, 3), target_within_hz=0.05 * f, k_a=12.5, peak_reduction=round(0.9 * peak, 2)))
+    rows = {r[0]: r for r in near.table()}
+    assert near.columns == ("quantity", "ours", "paper", "target") and all(len(r) == 4 for r in rows.values())
+    assert rows["optimised k_a"][2] == "12.5 N/m" and rows["objective band"][2] == ""
+    assert rows["model head mode"][3].startswith(f"≈ {round(1.02 * f, 3):g} Hz: met; ζ 8 %: calibrated")
+    assert rows["FRF peak reduction (Σ wheel→head inertance)"][3] == f"≥ {round(0.9 * peak, 2):g}×: met"
+    far = replace(toy_study, reference=Reference("a toy reference", target_hz=round(1.2 * f, 3), target_within_hz=0.05 * f, peak_reduction=round(1.1 * peak, 2)))
+    rows = {r[0]: r for r in far.table()}
+    assert "Hz: NOT met" in rows["model head mode"][3] and rows["FRF peak reduction (Σ wheel→head inertance)"][3].endswith("NOT met")

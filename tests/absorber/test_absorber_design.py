@@ -6,19 +6,19 @@ import numpy as np
 import pytest
 
 from correlation.absorber.design import (
-    PAPER_TARGET_ZETA,
     centre_of_gravity,
     check_constraints,
     default_band,
     walk,
     walking_study,
 )
+from correlation.absorber.reference import declared_reference
 from correlation.absorber.statespace import WalkingDamping
 
 
 def test_calibrated_contacts_give_the_head_mode_the_papers_damping(rollo_study):
     # Paper, Section 4.2: the on-floor head mode has ζ = 2.2 %.
-    assert rollo_study.target.zeta == pytest.approx(PAPER_TARGET_ZETA, abs=1e-6)
+    assert rollo_study.target.zeta == pytest.approx(0.022, abs=1e-6)
     assert rollo_study.damping.alpha == 0.0 and rollo_study.damping.wheel_c > 0
     # the head mode swings the head along z: the legs bend in the motion direction
     assert "motion direction" in rollo_study.target.description
@@ -36,7 +36,9 @@ def test_head_mode_has_the_smallest_effective_mass_at_the_head(rollo_study):
 
 def test_design_lowers_the_summed_inertance_peak_and_splits_the_head_mode(rollo_study, rollo_design):
     d = rollo_design
-    assert d.band == pytest.approx(default_band(rollo_study.target.frequency))
+    # the paper's 2–6 Hz around its 4.1 Hz head mode (rollo.toml's [absorber.reference]), scaled to ours
+    assert d.band == pytest.approx(default_band(rollo_study.target.frequency, declared_reference()))
+    assert d.band == pytest.approx((2.0 * rollo_study.target.frequency / 4.1, 6.0 * rollo_study.target.frequency / 4.1), rel=1e-12)
     # paper, Section 4.2: m_a = 0.01 m_tot = 0.3 kg with m_tot = 30 kg (the model file's reference_mass)
     assert rollo_study.reference_mass == 30.0 and d.absorber.mass == pytest.approx(0.3, rel=1e-12)
     assert d.mass_fraction == pytest.approx(0.01, rel=1e-12)

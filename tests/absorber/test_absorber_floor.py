@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 from ema import DOF
-from correlation.absorber.design import PAPER_TARGET_HZ, find_head_mode
+from correlation.absorber.design import find_head_mode
+from correlation.absorber.reference import declared_reference
 from correlation.absorber.statespace import WalkingDamping, duncan_modes, walking_model
 from correlation.fe.eigen import solve_modes
 
@@ -77,7 +78,8 @@ def test_head_mode_stays_where_the_contact_physics_puts_it(rollo_study):
                                         "the structure's top is too heavy and its coils too soft for it (docs/absorber.md)")
 def test_head_mode_is_the_papers_4_1_hz(rollo_study):
     # Paper, Section 4.2: the on-floor head mode at 4.1 Hz (issue 17: ± 5 %).
-    assert rollo_study.target.frequency == pytest.approx(PAPER_TARGET_HZ, rel=0.05)
+    assert declared_reference().target_hz == 4.1
+    assert rollo_study.target.frequency == pytest.approx(4.1, rel=0.05)
 
 
 def test_walking_model_of_a_model_with_effects_keeps_the_contacts(rollo_walking):

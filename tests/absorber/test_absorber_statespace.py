@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from absorber_helpers import direct_receptance, floor_chains
 
+from correlation.absorber.reference import declared_reference
 from correlation.absorber.statespace import (
-    PAPER_RAYLEIGH,
     WalkingDamping,
     duncan_modes,
     duncan_modes_dense,
@@ -105,7 +105,8 @@ def test_literal_rayleigh_damping_has_no_mode_below_sqrt_alpha_beta(rollo_walkin
     # ζ = ½(α/ω + βω) ≥ √(αβ) for Rayleigh damping (AM–GM); the contact dampers only add damping
     # (here they are off, so the bound holds mode by mode up to the reduction's round-off).
     walking, basis = rollo_walking
-    alpha, beta = PAPER_RAYLEIGH
+    alpha, beta = declared_reference().rayleigh  # the paper's, Appendix B: 3.31 rad/s, 0.0005 s/rad
+    assert (alpha, beta) == (3.31, 5.0e-4)
     modes = duncan_modes(walking, WalkingDamping(alpha, beta, 0.0), basis=basis)
     flexible = modes.poles.imag > 0
     assert np.min(modes.damping[flexible]) >= np.sqrt(alpha * beta) * (1 - 1e-9)

@@ -13,7 +13,6 @@ from correlation.absorber.statespace import (
     reduced_equations,
 )
 from correlation.absorber.walking import (
-    PAPER_MISSION,
     PiecewiseLinear,
     foot_position,
     mission_forces,
@@ -115,14 +114,15 @@ def test_energy_balance_of_the_undamped_walking_robot(rollo_walking):
 
 
 def test_mission_walks_40_cm_in_20_s_with_three_right_and_two_left_steps(rollo_study):
-    steps = [s.foot for s in PAPER_MISSION.steps]
-    assert steps.count("right") == 3 and steps.count("left") == 2 and PAPER_MISSION.duration == 20.0
+    mission = rollo_study.mission  # rollo.toml's [absorber] mission: the paper's (Section 4.1)
+    steps = [s.foot for s in mission.steps]
+    assert steps.count("right") == 3 and steps.count("left") == 2 and mission.duration == 20.0
     feet = rollo_study.feet
-    F = mission_forces(rollo_study.system, feet=feet)
+    F = mission_forces(rollo_study.system, mission, feet=feet)
     r = simulate(rollo_study.system, F, duration=20.0, dt=0.01)
-    targets = PAPER_MISSION.targets()
-    for k, step in enumerate(PAPER_MISSION.steps):
-        i = int(round((k + 1) * PAPER_MISSION.slot / 0.01))
+    targets = mission.targets()
+    for k, step in enumerate(mission.steps):
+        i = int(round((k + 1) * mission.slot / 0.01))
         assert foot_position(r, feet[step.foot])[i] == pytest.approx(targets[step.foot][k], abs=1e-9)
         assert foot_position(r, feet[step.foot], "velocity")[i] == pytest.approx(0.0, abs=1e-9)
     # both feet end 40 cm ahead, at rest
