@@ -328,16 +328,28 @@ def _poles_of_order(
 
 
 def _solve_symmetric(A: np.ndarray, B: np.ndarray) -> np.ndarray | None:
-    """Solve ``A X = B`` for symmetric positive semi-definite ``A`` (Cholesky, then lstsq)."""
-    n = A.shape[0]
+    """Solve ``A X = B`` for symmetric positive semi-definite ``A``: Jacobi scaling, then a
+    symmetric indefinite (Bunch–Kaufman LDLᵀ) factorisation; least squares if it is singular.
+
+    ``A`` is the reduced normal matrix ``M``, which squares the condition number of the
+    linearised least-squares problem: on noise-free data at orders above the true one it is
+    singular to round-off (1e17–1e19 here), and numerically indefinite. A Cholesky factor
+    needs a ridge there (the former ``1e-13`` on the scaled matrix), which biases the solution
+    in the near-null directions; LDLᵀ solves the rounded system backward-stably without one.
+    On the noise-free two-mode set of ``benchmarks/identify.py`` (its ``sanity``) this took
+    the pole errors at order 20 from 2.8e-8 to 6.6e-9 (receptance) and from 1.8e-8 to 8.3e-10
+    (inertance); orders 1…100 on 138 FRFs × 160 lines take the same time (1.9 s CPU both);
+    with noise the poles are the same to well within their scatter.
+    """
     scale = np.sqrt(np.abs(np.diag(A)))
     scale[scale == 0] = 1.0
     As = A / scale[:, None] / scale[None, :]
     Bs = B / scale[:, None]
-    try:
-        c = sla.cho_factor(As + 1e-13 * np.eye(n), lower=True, check_finite=False)
-        X = sla.cho_solve(c, Bs, check_finite=False)
-    except (np.linalg.LinAlgError, ValueError):
+    # LAPACK's ?sysv directly: scipy.linalg.solve(assume_a="sym") adds a condition estimate
+    # and a LinAlgWarning, expected here and not thread-safe to silence (orders run on threads).
+    (sysv,) = sla.get_lapack_funcs(("sysv",), (As, Bs))
+    _, _, X, info = sysv(As, Bs, lower=1)
+    if info != 0:  # exactly singular pivot (info > 0): least squares instead
         try:
             X = np.linalg.lstsq(As, Bs, rcond=None)[0]
         except np.linalg.LinAlgError:

@@ -146,16 +146,21 @@ def estimate_frf(
             first = run[0]
         for hit in run:
             for name in ("sampling_rate", "n_samples", "outputs", "response_unit"):
-                if getattr(hit, name) != getattr(first, name):
-                    raise InputError(f"{name} {getattr(hit, name)!r} differs from the first hit's {getattr(first, name)!r}", record=hit.source, field=name)
+                value, expected = getattr(hit, name), getattr(first, name)
+                if value is not expected and value != expected:  # a shared outputs tuple: no element-wise DOF comparison
+                    raise InputError(f"{name} {value!r} differs from the first hit's {expected!r}", record=hit.source, field=name)
         if buffer.shape[0] < len(run) or buffer.shape[1:] != (1 + len(first.outputs), first.n_samples):
             buffer = np.empty((len(run), 1 + len(first.outputs), first.n_samples))
         block = buffer[: len(run)]
         for i, h in enumerate(run):
             block[i, 0] = h.force
             block[i, 1:] = h.response
-        problems = block_problems(block, run, checks)
-        weak = low_force_problems(np.abs(block[:, 0]).max(axis=-1), checks)
+        if checks.enabled:
+            peaks = np.empty(len(run))
+            problems = block_problems(block, run, checks, force_peaks=peaks)
+            weak = low_force_problems(peaks, checks)
+        else:
+            problems, weak = [[] for _ in run], [None] * len(run)
         keep = []
         for i, (h, low) in enumerate(zip(run, weak)):
             reasons = problems[i] + ([low] if low else [])
@@ -175,19 +180,21 @@ def estimate_frf(
                 block[i] *= w
         Y = sp_fft.rfft(block, axis=-1, workers=workers)  # (hits, 1 + outputs, lines)
         F, X = Y[:, 0], Y[:, 1:]
-        dof = run[0].input
-        if dof not in acc:
-            order.append(dof)
-            acc[dof] = [np.zeros(F.shape[-1]), np.zeros(X.shape[1:], complex), np.zeros(X.shape[1:]), 0]
-        slot = acc[dof]
         # auto-spectra of every channel at once: Σ_h (Re² + Im²) on the complex array seen as floats
         Yv = Y.view(float)
         squares = np.einsum("hcf,hcf->cf", Yv, Yv)  # (channels, 2 lines): re², im² interleaved
         auto = squares[:, 0::2] + squares[:, 1::2]
-        slot[0] += auto[0]
-        slot[1] += (X * F.conj()[:, None, :]).sum(axis=0)
-        slot[2] += auto[1:]
-        slot[3] += len(keep)
+        cross = (X * F.conj()[:, None, :]).sum(axis=0)
+        dof = run[0].input
+        slot = acc.get(dof)
+        if slot is None:  # the DOF's first run (usually its only one): the sums are the accumulators
+            order.append(dof)
+            acc[dof] = [auto[0], cross, auto[1:], len(keep)]
+        else:
+            slot[0] += auto[0]
+            slot[1] += cross
+            slot[2] += auto[1:]
+            slot[3] += len(keep)
 
     if first is None:
         raise InputError("no hits given", field="hits")
@@ -211,13 +218,21 @@ def estimate_frf(
             raise NumericalError(f"force auto-spectrum at {dof} is zero at {frequency[line]:g} Hz; H cannot be formed")
         zero = Gxx <= 0
         with np.errstate(divide="ignore", invalid="ignore"):
-            H1 = Gxf / Gff
             if estimator == "H1":
-                H[:, j] = H1
+                H1 = np.divide(Gxf, Gff, out=H[:, j])  # written in place: no temporary, no copy
             else:
+                H1 = Gxf / Gff
                 H2 = np.where(zero, 0.0, Gxx / np.conj(np.where(zero, 1.0, Gxf)))
                 H[:, j] = H2 if estimator == "H2" else H1 * np.sqrt(np.abs(H2) / np.where(H1 == 0, 1.0, np.abs(H1)))
-            coherence[:, j] = np.clip(np.where(zero, 0.0, (Gxf.real**2 + Gxf.imag**2) / (Gff * np.where(zero, 1.0, Gxx))), 0.0, 1.0)
+            # γ² = |G_xf|² / (G_ff G_xx), in place in the result (0 where G_xx = 0)
+            g = coherence[:, j]
+            np.multiply(Gxf.real, Gxf.real, out=g)
+            g += Gxf.imag * Gxf.imag
+            Gxx[zero] = 1.0
+            Gxx *= Gff
+            g /= Gxx
+            g[zero] = 0.0
+            np.clip(g, 0.0, 1.0, out=g)
         n_avg[j] = n
     windows = []
     if force_window is not None:

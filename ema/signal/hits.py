@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import statistics
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -64,49 +65,71 @@ def _longest_runs(at: np.ndarray) -> np.ndarray:
     return out.reshape(at.shape[:-1])
 
 
-def block_problems(block: np.ndarray, hits: Sequence[Hit], checks: HitChecks = HitChecks()) -> list[list[str]]:
+def block_problems(
+    block: np.ndarray, hits: Sequence[Hit], checks: HitChecks = HitChecks(), *, force_peaks: np.ndarray | None = None
+) -> list[list[str]]:
     """The reasons to reject each hit on its own (double hit, clipping), all at once.
 
     ``block`` holds the hits' raw channels, ``(n_hits, 1 + n_outputs, n_samples)``: the force in
     channel 0, then the responses (as :class:`~ema.records.Hit` has them); ``hits`` gives their
-    sampling rate, pretrigger and output DOFs. Empty lists for good hits.
+    sampling rate, pretrigger and output DOFs. Empty lists for good hits. ``force_peaks``, if
+    given (an array of ``n_hits``), receives each hit's peak force ``max |f|`` (for
+    :func:`low_force_problems`, without another pass over the force).
+
+    Three passes over ``|block|`` whatever the number of hits: the peak of every channel
+    (``argmax``), the largest value left when each peak sample is set aside (a channel can only
+    be clipped if its peak value occurs twice: only such channels are scanned for the run), and
+    the force's double-hit search, done for all hits at once on the force channel.
     """
-    if not checks.enabled:
+    if not checks.enabled and force_peaks is None:
         return [[] for _ in hits]
     a = np.abs(block)
-    peak = a.max(axis=-1)  # (k, c)
-    # clipping: the peak value held for clip_run samples (only channels with two peak samples are scanned)
-    at = a >= peak[:, :, None] * (1 - 1e-9)
-    runs = np.count_nonzero(at, axis=-1)
-    many = runs >= 2
+    k, c, n = a.shape
+    index = a.argmax(axis=-1)  # (k, c): first sample of each channel's peak
+    peak = np.take_along_axis(a, index[:, :, None], axis=-1)[:, :, 0]
+    fpeak = peak[:, 0]
+    if force_peaks is not None:
+        force_peaks[...] = fpeak
+    if not checks.enabled:
+        return [[] for _ in hits]
+    # clipping: the peak value held for clip_run samples; a second sample at the peak first
+    threshold = peak * (1 - 1e-9)
+    flat = a.reshape(k * c, n)
+    rows = np.arange(k * c)
+    cols = index.reshape(-1)
+    flat[rows, cols] = -1.0  # a is our own copy; the peak samples are put back below
+    second = flat.max(axis=-1).reshape(k, c)
+    flat[rows, cols] = peak.reshape(-1)
+    many = second >= threshold
+    runs = np.where(many, 2, 1)
     if many.any():
-        runs[many] = _longest_runs(at[many])
+        runs[many] = _longest_runs(a[many] >= threshold[many][:, None])
     clipped = (runs >= checks.clip_run) & (peak > 0)
     # double hit: after the force falls below pulse_end_ratio × peak, the largest value that follows
-    fpeak = peak[:, 0]
-    second = np.full(len(hits), -1)
-    second_peak = np.zeros(len(hits))
-    for i in range(len(hits)):  # one slice of the force after its peak per hit
-        p = int(np.argmax(a[i, 0]))
-        tail = a[i, 0, p:]
-        below = np.flatnonzero(tail < checks.pulse_end_ratio * fpeak[i])
-        if below.size:
-            rest = tail[below[0] :]
-            k = int(np.argmax(rest))
-            second[i], second_peak[i] = p + below[0] + k, rest[k]
+    force = a[:, 0]
+    samples = np.arange(n)
+    after = samples[None, :] >= index[:, :1]
+    below = after & (force < (checks.pulse_end_ratio * fpeak)[:, None])
+    first_below = below.argmax(axis=-1)
+    ended = below[np.arange(k), first_below]
+    rest = np.where(samples[None, :] >= first_below[:, None], force, -1.0)
+    second_at = rest.argmax(axis=-1)
+    second_peak = np.where(ended, rest[np.arange(k), second_at], 0.0)
+    second_at = np.where(ended, second_at, -1)
     out = []
     for i, hit in enumerate(hits):
         problems = []
         if fpeak[i] < checks.min_force or fpeak[i] == 0:
             problems.append(f"force peak {fpeak[i]:.3g} N is below the minimum {checks.min_force:.3g} N")
-        if second[i] >= 0 and second_peak[i] > checks.double_hit_ratio * fpeak[i]:
-            t = second[i] / hit.sampling_rate - hit.pretrigger
+        if second_at[i] >= 0 and second_peak[i] > checks.double_hit_ratio * fpeak[i]:
+            t = second_at[i] / hit.sampling_rate - hit.pretrigger
             problems.append(f"double hit: a second impact of {100 * second_peak[i] / fpeak[i]:.0f} % of the peak at {t:.4f} s after the trigger")
         if clipped[i, 0]:
             problems.append("force channel clipped (overload): its peak value is held for several samples")
-        for j, dof in enumerate(hit.outputs):
-            if clipped[i, 1 + j]:
-                problems.append(f"response {dof} clipped (overload): its peak value is held for several samples")
+        if clipped[i, 1:].any():
+            for j, dof in enumerate(hit.outputs):
+                if clipped[i, 1 + j]:
+                    problems.append(f"response {dof} clipped (overload): its peak value is held for several samples")
         out.append(problems)
     return out
 
@@ -123,7 +146,7 @@ def low_force_problems(peaks: np.ndarray, checks: HitChecks = HitChecks()) -> li
     peaks = np.asarray(peaks, dtype=float)
     if not checks.enabled or peaks.size < 2:
         return [None] * peaks.size
-    median = float(np.median(peaks))
+    median = float(statistics.median(peaks.tolist()))  # a handful of hits: no numpy call overhead
     return [
         f"force peak {p:.3g} N is below {100 * checks.low_force_ratio:.0f} % of the median {median:.3g} N at this DOF"
         if p < checks.low_force_ratio * median
