@@ -139,7 +139,7 @@ def estimate_frf(
     acc: dict[DOF, list[Any]] = {}  # input -> [G_ff, G_xf, G_xx, n]
     rejected: list[HitRejection] = []
     window_cache: dict[float, np.ndarray] = {}
-    buffer = np.empty((0, 0, 0))  # the block of one DOF's hits, reused from one DOF to the next
+    buffer = work = np.empty((0, 0, 0))  # the block of one DOF's hits, reused from one DOF to the next
 
     for run in _runs(hits):
         if first is None:
@@ -151,13 +151,14 @@ def estimate_frf(
                     raise InputError(f"{name} {value!r} differs from the first hit's {expected!r}", record=hit.source, field=name)
         if buffer.shape[0] < len(run) or buffer.shape[1:] != (1 + len(first.outputs), first.n_samples):
             buffer = np.empty((len(run), 1 + len(first.outputs), first.n_samples))
+            work = np.empty_like(buffer)  # |block| for the checks, its pages reused likewise
         block = buffer[: len(run)]
         for i, h in enumerate(run):
             block[i, 0] = h.force
             block[i, 1:] = h.response
         if checks.enabled:
             peaks = np.empty(len(run))
-            problems = block_problems(block, run, checks, force_peaks=peaks)
+            problems = block_problems(block, run, checks, force_peaks=peaks, work=work[: len(run)])
             weak = low_force_problems(peaks, checks)
         else:
             problems, weak = [[] for _ in run], [None] * len(run)
@@ -184,7 +185,10 @@ def estimate_frf(
         Yv = Y.view(float)
         squares = np.einsum("hcf,hcf->cf", Yv, Yv)  # (channels, 2 lines): re², im² interleaved
         auto = squares[:, 0::2] + squares[:, 1::2]
-        cross = (X * F.conj()[:, None, :]).sum(axis=0)
+        # cross-spectra Σ_h X F̄ in Y's own memory (Y is not needed after this): no temporaries
+        np.conjugate(F, out=F)
+        np.multiply(X, F[:, None, :], out=X)
+        cross = X.sum(axis=0)
         dof = run[0].input
         slot = acc.get(dof)
         if slot is None:  # the DOF's first run (usually its only one): the sums are the accumulators
@@ -219,7 +223,9 @@ def estimate_frf(
         zero = Gxx <= 0
         with np.errstate(divide="ignore", invalid="ignore"):
             if estimator == "H1":
-                H1 = np.divide(Gxf, Gff, out=H[:, j])  # written in place: no temporary, no copy
+                H1 = H[:, j]  # written in place, real and imaginary parts over the real G_ff
+                np.divide(Gxf.real, Gff, out=H1.real)  # (a complex / real division casts G_ff to
+                np.divide(Gxf.imag, Gff, out=H1.imag)  # complex and costs twice as much)
             else:
                 H1 = Gxf / Gff
                 H2 = np.where(zero, 0.0, Gxx / np.conj(np.where(zero, 1.0, Gxf)))
