@@ -201,3 +201,30 @@ def test_the_orders_give_the_same_poles_on_any_number_of_threads_and_the_bar_is_
     assert np.array_equal(one.poles, many.poles) and np.array_equal(one.participation, many.participation)
     assert np.array_equal(one.order, many.order) and np.array_equal(one.stable_vector, many.stable_vector)
     assert capsys.readouterr().err == ""
+
+
+def test_a_band_from_the_first_line_gives_the_poles_of_a_band_from_0_hz():
+    # Issue 16 reported PolyMAX's worst frequency error as 2.2 % with the band from 0.25 Hz
+    # against 0.21 % from 0 Hz; the two figures came from different campaigns (the 0.21 % from
+    # benchmarks/results/identify.txt of an earlier truth, without the ζ = 20 % modes at
+    # 32.9 and 34.2 Hz). On one set the band's start does not matter: on the default campaign
+    # 2.202 % from 0 Hz and 2.198 % from 0.25 Hz, both at 34.205 Hz (the merged mode of
+    # tests/identify/test_default_campaign.py). Here on Table 1's modes, 138 FRFs at 0.25 Hz:
+    # the modes above 1 Hz from either band agree to 1e-5 in frequency (measured 9.9e-6) and
+    # 2e-4 in damping (1.5e-4), the worst frequency error 0.077 % either way.
+    from ema.identify import select_poles
+
+    model, hammer, _ = table1_modal_model(n_hammer=46, seed=0)
+    frf = roving_hammer_frf(model, np.arange(0.0, 40.0 + 1e-9, 0.25), hammer_dofs=hammer, noise=0.01, seed=1)
+    order = np.argsort(model.frequency)
+    f_true, z_true = model.frequency[order][1:], model.damping[order][1:]  # above 1 Hz (the 0.49 Hz, ζ 55 % mode apart)
+    assert np.all(f_true > 1.0)
+    found = {}
+    for lo in (0.0, 0.25):
+        sel = select_poles(estimate_poles(frf, max_order=40, band=(lo, 40.0)))
+        j = [int(np.argmin(np.abs(sel.frequency - f))) for f in f_true]
+        found[lo] = (sel.frequency[j], sel.damping[j])
+        assert np.all(np.abs(sel.frequency[j] / f_true - 1) < 0.001)  # every mode there, none swapped
+        assert np.max(np.abs(sel.frequency[j] / f_true - 1)) == pytest.approx(0.00077, abs=0.00003)
+    (f0, z0), (f1, z1) = found[0.0], found[0.25]
+    assert np.max(np.abs(f1 / f0 - 1)) < 1e-5 and np.max(np.abs(z1 / z0 - 1)) < 2e-4
