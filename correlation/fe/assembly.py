@@ -240,6 +240,16 @@ class Structure:
         names |= {s.region for s in self.springs} | {d.region for d in self.dampers}
         return tuple(sorted(names))
 
+    @property
+    def suspension(self) -> tuple[str, ...]:
+        """The regions of the springs to ground (a configuration's ``springs``: the test's
+        suspension, e.g. elastic bands), in order; empty for a structure that hangs on none."""
+        return tuple(dict.fromkeys(s.region for s in self.springs if s.b is None))
+
+    def suspension_springs(self) -> tuple["Spring", ...]:
+        """The springs to ground (:attr:`suspension`)."""
+        return tuple(s for s in self.springs if s.b is None)
+
     def region_nodes(self, region: str) -> np.ndarray:
         """Ids of the nodes touched by the elements of a region or group."""
         wanted = set(self.expand_region(region))

@@ -213,7 +213,7 @@ def solve_modes(
     method: Literal["auto", "lanczos", "dense"] = "auto",
     stiffness_scale: Mapping[str, float] | None = None,
     mass_scale: Mapping[str, float] | None = None,
-    suspension: Sequence[str] = ("bands",),
+    suspension: Sequence[str] | None = None,
     describe: Describer | None = None,
     shift_hz: float = 0.05,
     dense_limit: int = 600,
@@ -233,7 +233,8 @@ def solve_modes(
         Region or group → factor, ``K_g = Σ s_r K_r`` (see :meth:`Assembly.stiffness`).
     suspension
         Regions whose stiffness is not structural (the test's elastic bands): a mode with less
-        than half of its strain energy in the rest is flagged rigid.
+        than half of its strain energy in the rest is flagged rigid. None (default): the
+        structure's springs to ground (:attr:`Structure.suspension`, the configuration's ``springs``).
     describe
         ``describe(assembly, shape, frequency) -> str``; default :func:`describe_generic`.
     shift_hz
@@ -264,6 +265,8 @@ def solve_modes(
         row = (k // 3) * 6 + k % 3
         if phi[row, r] < 0:
             phi[:, r] *= -1
+    if suspension is None:
+        suspension = assembly.structure.suspension
     suspension_leaves = {leaf for s in suspension for leaf in assembly.structure.expand_region(s)}
     K_struct = assembly._sum({k: m for k, m in assembly.stiffness_parts.items() if k not in suspension_leaves}, stiffness_scale)
     strain = np.einsum("ir,ir->r", phi, K_struct @ phi)

@@ -221,8 +221,8 @@ def check_target(kind: str, target: Any, model: Any, *, file: str, record: str) 
         if target not in joints:
             raise ModelError(f"no rigid joint {target!r} in the model; known: {', '.join(sorted(set(joints)))}", file=file, record=record, field="joint")
     elif kind == "bands":
-        if not [x for x in s.springs if x.region == "bands"]:
-            raise ModelError(f"the model has no suspension bands (configuration {model.config!r})", file=file, record=record, field="type")
+        if not s.suspension:
+            raise ModelError(f"the model has no suspension (no springs to ground in configuration {model.config!r})", file=file, record=record, field="type")
     elif kind == "model":
         if target not in model.parameters:
             raise ModelError(f"no model parameter {target!r} in {model.file}; known: {', '.join(model.parameters)}", file=file, record=record, field="parameter")
@@ -284,7 +284,7 @@ def _parameter(entry: Any, k: int, model: Any, file: str) -> Parameter:
     elif kind == "model" and model is not None:
         default_start = model.parameters[target]
     elif kind == "bands" and model is not None:
-        default_start = [x for x in model.structure.springs if x.region == "bands"][0].value
+        default_start = model.structure.suspension_springs()[0].value
     else:
         default_start = None
     start = _number(entry, "start", file=file, record=record, default=default_start)

@@ -131,13 +131,13 @@ class ParametrisedModel:
         *,
         count: int = 20,
         reload: Callable[[Mapping[str, float]], Any] | None = None,
-        suspension: Sequence[str] = ("bands",),
+        suspension: Sequence[str] | None = None,
     ) -> None:
         self.model = model
         self.parameters = tuple(parameters)
         self.mapping = mapping
         self.count = int(count)
-        self.suspension = tuple(suspension)
+        self.suspension = None if suspension is None else tuple(suspension)
         self._reload = reload
         self._variants: dict[tuple[float, ...], _Variant] = {}
         self.n_evaluations = 0
@@ -146,7 +146,7 @@ class ParametrisedModel:
             check_target(p.kind, p.target, model, file=getattr(model, "file", ""), record=f"parameter {p.name!r}")
         self._band_ref = None
         if any(p.kind == "bands" for p in self.parameters):
-            self._band_ref = [x for x in model.structure.springs if x.region == "bands"][0].value
+            self._band_ref = model.structure.suspension_springs()[0].value
 
     # -------------------------------------------------------------- variants
     def _prepare(self, model: Any) -> Any:
@@ -198,7 +198,8 @@ class ParametrisedModel:
         K_parts = {k: (T.T @ v @ T).tocsr() for k, v in assembly.stiffness_parts.items()}
         M_parts = {k: (T.T @ v @ T).tocsr() for k, v in assembly.mass_parts.items()}
         S = (self._selection(model, assembly.N) @ T).tocsr()
-        susp = frozenset(leaf for s in self.suspension for leaf in model.structure.expand_region(s))
+        suspension = model.structure.suspension if self.suspension is None else self.suspension
+        susp = frozenset(leaf for s in suspension for leaf in model.structure.expand_region(s))
         variant = _Variant(model, assembly, K_parts, M_parts, S, susp)
         if len(self._variants) > 16:
             self._variants.pop(next(iter(self._variants)))
@@ -227,7 +228,7 @@ class ParametrisedModel:
         if p.kind == "added_mass":
             return "M", [f"update:{p.name}"], 1.0
         if p.kind == "bands":
-            return "K", ["bands"], float(self._band_ref)
+            return "K", [r for r in s.suspension if r in variant.K_parts], float(self._band_ref)
         if p.kind == "joint":
             return "K", [f"update:{p.name}"], 1.0
         return "", [], 1.0

@@ -19,7 +19,7 @@ Effect types (``type`` in a campaign file):
                           (N·m/rad) stiffness between the joint's master and slave
 ``spires``                another number of inactive spires per end in one spring (``n_inactive``)
 ``added_mass``            a lumped mass (kg) at named points (``mass`` each; accelerometers, cables)
-``bands``                 the suspension bands' stiffness (``stiffness``, N/m per direction)
+``bands``                 the suspension's stiffness (the springs to ground, ``stiffness`` N/m per direction)
 ``damper``                viscous dampers at named points (``value`` N·s/m, ``directions``; to ground, or
                           between ``point`` and ``to``): localised, non-proportional damping
 ``region_damping``        stiffness-proportional damping of one region (``beta`` s/rad): a lossy
@@ -257,10 +257,12 @@ def apply_effects(nominal: FEModel, effects: Sequence[Any], *, rayleigh: tuple[f
             _check_region(s, e.region, where=where)
             mass[e.region] = mass.get(e.region, 1.0) * _positive(e.scale, "scale", where)
         elif isinstance(e, BandStiffness):
-            bands = [x for x in s.springs if x.region == "bands"]
+            bands = s.suspension_springs()
             if not bands:
-                raise ModelError(f"{where}: the model has no suspension bands (configuration {model.config!r})", field="type")
-            stiffness["bands"] = stiffness.get("bands", 1.0) * _positive(e.stiffness, "stiffness", where, allow_zero=True) / bands[0].value
+                raise ModelError(f"{where}: the model has no suspension (no springs to ground in configuration {model.config!r})", field="type")
+            factor = _positive(e.stiffness, "stiffness", where, allow_zero=True) / bands[0].value
+            for region in s.suspension:
+                stiffness[region] = stiffness.get(region, 1.0) * factor
         elif isinstance(e, InactiveSpires):
             if e.spring not in model.springs:
                 raise ModelError(f"{where}: no spring {e.spring!r}; known: {', '.join(model.springs)}", field="spring")

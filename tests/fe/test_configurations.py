@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from correlation.cli import main
@@ -98,3 +99,35 @@ def test_the_spring_test_configuration_must_be_named(tmp_path):
     with pytest.raises(InputError) as err:
         search_inactive_spires(model_path=path, overrides={})
     assert (err.value.file, err.value.record, err.value.field) == (str(path), "model", "spring_test")
+
+
+def _hung(tmp_path: Path) -> Path:
+    """The toy walker hung on three soft cords at its top (region ``cords``, no ``bands``)."""
+    path = _renamed(tmp_path, header='configuration = "hanging"')
+    text = path.read_text(encoding="utf-8").replace(
+        "[configurations.hanging]\n",
+        '[configurations.hanging]\nsprings = [{ name = "cords", node = "top", directions = [1, 2, 3], k = 5.0, region = "cords" }]\n')
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_the_suspension_is_the_configurations_springs_to_ground_whatever_their_name(tmp_path):
+    from correlation.fe.eigen import solve_modes
+    from correlation.update.parameters import load_update_setup
+    from correlation.virtual.effects import BandStiffness, apply_effects
+
+    model = load_model(_hung(tmp_path))
+    assert model.structure.suspension == ("cords",)
+    assembly = model.assemble()
+    default = solve_modes(assembly, count=10)
+    # the cords' modes are rigid-body modes of the walker: flagged as when the cords are named,
+    # not as when no region is taken for suspension (their strain energy is then "structural")
+    assert np.array_equal(default.rigid, solve_modes(assembly, count=10, suspension=("cords",)).rigid)
+    assert default.rigid.sum() == 6 and solve_modes(assembly, count=10, suspension=()).rigid.sum() < 6
+    # the suspension-stiffness effect and parameter act on the cords: 20 N/m against the file's 5 N/m
+    truth = apply_effects(model, [BandStiffness(20.0)])
+    assert dict(truth.stiffness_scale) == {"cords": 4.0}
+    params = tmp_path / "params.toml"
+    params.write_text('[[parameters]]\nname = "cords_k"\ntype = "bands"\n', encoding="utf-8")
+    setup = load_update_setup(params, model)
+    assert setup.parameters[0].start == 5.0
