@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ema import DOF
-from correlation.absorber.design import calibrate_contact_damping, find_head_mode
+from correlation.absorber.design import calibrate_contact_damping, default_beta, find_head_mode
 from correlation.absorber.statespace import WalkingDamping, duncan_modes, walking_model
 from correlation.fe.assembly import Damper, LumpedMass
 from correlation.fe.eigen import solve_modes
@@ -117,7 +117,7 @@ def with_support(model: FEModel, fixed: list[DOF], dampers: list[Damper] | None 
 def rows() -> list[tuple[str, str, tuple]]:
     """(group, assumption, (f, m_eff, f_damped, ζ, f_gravity, table1_8_9))."""
     ref = load_model(config="walking")
-    beta = WalkingDamping().beta
+    beta = default_beta(walking_model(ref))
     cal = calibrate_contact_damping(walking_model(ref)).wheel_c
     driving, other = contact_nodes(ref)
     p = ref.parameters

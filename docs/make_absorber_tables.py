@@ -13,13 +13,18 @@ import numpy as np
 
 from correlation.absorber.design import design_absorber, evaluate, walk, walking_study
 from correlation.absorber.reference import declared_reference
-from correlation.absorber.statespace import WalkingDamping, relative_fit_rayleigh
+from correlation.absorber.statespace import WalkingDamping, declared_rayleigh
 from correlation.absorber.study import run_absorber_study
-from correlation.fe.model import load_model
+from correlation.fe.model import load_model, read_absorber_declaration
 
 HERE = Path(__file__).parent
 #: The paper's α, β (Appendix B), as Rollo's model file cites them ([absorber.reference] rayleigh).
 PAPER_RAYLEIGH = declared_reference().rayleigh
+
+
+def relative_fit_rayleigh() -> tuple[float, float]:
+    """α, β of the fit rollo.toml's [absorber] damping names (Table 1, modes 2–10, relative weights)."""
+    return declared_rayleigh(read_absorber_declaration())
 
 
 def pct(x: float) -> str:

@@ -36,7 +36,7 @@ from correlation.fe.eigen import Modes, solve_modes
 from correlation.fe.model import load_model, read_absorber_declaration
 
 from .statespace import (
-    relative_fit_rayleigh,
+    declared_rayleigh,
     DuncanModes,
     ModalSystem,
     WalkingDamping,
@@ -73,6 +73,7 @@ __all__ = [
     "find_head_mode",
     "AbsorberDesign",
     "default_band",
+    "default_beta",
     "design_absorber",
     "WalkComparison",
     "walk",
@@ -181,6 +182,17 @@ def _basis(walking: WalkingModel, basis: int) -> Modes:
     )
 
 
+def default_beta(walking: WalkingModel) -> float:
+    """The walking damping's β (s/rad): the model file's ``[absorber]`` ``damping``, its ``beta``
+    or the β of the Rayleigh fit it names (:func:`~correlation.absorber.statespace.declared_rayleigh`);
+    0 where it declares none (the contacts then carry all the damping)."""
+    declared = walking.declaration.damping
+    if declared is not None and "beta" in declared:
+        return float(declared["beta"])
+    fit = declared_rayleigh(walking.declaration)
+    return 0.0 if fit is None else fit[1]
+
+
 def calibrate_contact_damping(
     walking: WalkingModel,
     *,
@@ -195,7 +207,7 @@ def calibrate_contact_damping(
     (default the model file's ``[absorber]`` ``target.zeta``; Rollo: the paper's 2.2 %).
 
     The distributed damping is ``α M_g + β K_g`` (default: no mass-proportional term on the
-    floor, β of the relative-error Rayleigh fit); the dampers of the declared contact region
+    floor, β of the model file's declared fit, :func:`default_beta`); the dampers of the declared contact region
     (Rollo: z at the four driving-wheel contacts, the paper's C_np "tuned on the experimental
     evidence") are the one free coefficient, found by root bracketing on the smallest value that
     reaches the target.
@@ -213,7 +225,7 @@ def calibrate_contact_damping(
         target_zeta = walking.declaration.target_zeta
     if target_zeta is None:
         raise InputError("no target damping to calibrate the contacts on: give target_zeta or declare [absorber] target.zeta", file=walking.model.file, field="zeta")
-    beta = relative_fit_rayleigh()[1] if beta is None else float(beta)
+    beta = default_beta(walking) if beta is None else float(beta)
     modes = basis if isinstance(basis, Modes) else _basis(walking, basis)
     head = walking.target_dof
 
@@ -255,7 +267,7 @@ def walking_study(
     modes_u = _basis(walking, basis)
     if damping == "calibrated":
         if target_zeta is None and walking.declaration.target_zeta is None:
-            damping = WalkingDamping(0.0, None, None, name="the model file's contacts (no target damping declared)")
+            damping = WalkingDamping(0.0, default_beta(walking), None, name="the model file's contacts (no target damping declared)")
         else:
             damping = calibrate_contact_damping(walking, target_zeta=target_zeta, count=count, basis=modes_u)
     elif not isinstance(damping, WalkingDamping):

@@ -55,7 +55,7 @@ from correlation.fe.model import AbsorberDeclaration, FEModel
 
 __all__ = [
     "WalkingDamping",
-    "relative_fit_rayleigh",
+    "declared_rayleigh",
     "WalkingModel",
     "walking_model",
     "DuncanModes",
@@ -73,20 +73,29 @@ __all__ = [
 Quantity = Literal["displacement", "velocity", "acceleration"]
 _QUANTITIES = ("displacement", "velocity", "acceleration")
 
-@functools.lru_cache(maxsize=1)
-def relative_fit_rayleigh() -> tuple[float, float]:
-    """α (rad/s), β (s/rad) of the relative-error-weighted Rayleigh fit to Table 1's modes 2–10,
-    computed from the table it comes from (``data/tables/table1.csv``; the same as ``modalcorr
-    fit-rayleigh data/tables/table1.csv --weights relative --exclude 1``): α = 0.6506, β = 7.863e-4.
-    Mode 1 (0.49 Hz, ζ 54.9 %) is the paper's unreliable suspension mode."""
-    from ema.resources import data_path
-
+@functools.lru_cache(maxsize=8)
+def _rayleigh_fit(table: str, weights: str, exclude: tuple[int, ...]) -> tuple[float, float]:
     from correlation.update.damping_table import read_damping_table
     from correlation.update.rayleigh import fit_rayleigh
 
-    table = read_damping_table(data_path("tables", "table1.csv"))
-    fit = fit_rayleigh(table.frequency, table.damping, weights="relative", exclude=[table.modes.index(1)])
+    data = read_damping_table(table)
+    lacking = [m for m in exclude if m not in data.modes]
+    if lacking:
+        raise InputError(f"exclude names mode(s) {lacking} the table does not have; its modes: {list(data.modes)}", file=table, field="exclude")
+    fit = fit_rayleigh(data.frequency, data.damping, weights=weights, exclude=[data.modes.index(m) for m in exclude])  # type: ignore[arg-type]
     return float(fit.alpha), float(fit.beta)
+
+
+def declared_rayleigh(declaration: AbsorberDeclaration | None) -> tuple[float, float] | None:
+    """α (rad/s), β (s/rad) of the Rayleigh fit the model file's ``[absorber]`` ``damping`` names
+    (a table of measured modes, the weighting and the modes left out, as ``modalcorr fit-rayleigh``
+    takes them), None if it names none. Rollo's: Table 1's modes 2–10 with relative weights (the
+    same as ``modalcorr fit-rayleigh data/tables/table1.csv --weights relative --exclude 1``):
+    α = 0.6506, β = 7.863e-4; mode 1 (0.49 Hz, ζ 54.9 %) is the paper's unreliable suspension mode."""
+    d = None if declaration is None else declaration.damping
+    if d is None or "table" not in d:
+        return None
+    return _rayleigh_fit(str(d["table"]), str(d["weights"]), tuple(d["exclude"]))
 
 
 @dataclass(frozen=True)
@@ -99,8 +108,8 @@ class WalkingDamping:
         Mass-proportional coefficient, rad/s. On the floor it is a dashpot from every mass to
         the ground, i.e. a drag on the robot's rigid-body motion (see ``docs/absorber.md``).
     beta
-        Stiffness-proportional coefficient, s/rad; default (None) the β of
-        :func:`relative_fit_rayleigh`.
+        Stiffness-proportional coefficient, s/rad (the walking studies default it to the β of
+        the model file's declared fit, :func:`declared_rayleigh`, else 0).
     wheel_c
         Viscous coefficient of each contact damper (the dampers of the model's declared
         ``contact_region``, e.g. z at Rollo's four driving-wheel contacts), N·s/m; ``None`` keeps
@@ -114,14 +123,12 @@ class WalkingDamping:
     """
 
     alpha: float = 0.0
-    beta: float = None  # type: ignore[assignment]  # None: relative_fit_rayleigh()'s β
+    beta: float = 0.0
     wheel_c: float | None = None
     name: str = ""
     calibrated_zeta: float | None = None
 
     def __post_init__(self) -> None:
-        if self.beta is None:
-            object.__setattr__(self, "beta", relative_fit_rayleigh()[1])
         for key in ("alpha", "beta"):
             value = float(getattr(self, key))
             if not (math.isfinite(value) and value >= 0):

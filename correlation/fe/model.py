@@ -111,6 +111,12 @@ class AbsorberDeclaration:
     reference
         The published absorber the file cites (``[absorber.reference]``, as written; read by
         :func:`correlation.absorber.reference.read_reference`), None if it cites none.
+    damping
+        The structure's distributed (stiffness-proportional) damping in service: ``{ beta }``
+        (s/rad), or the measured modes a Rayleigh fit gives it from (``{ table, weights, exclude
+        }``: a damping table as ``modalcorr fit-rayleigh`` reads it, its path resolved against
+        the model file, ``"none"``/``"relative"`` weights, the mode numbers left out;
+        :func:`correlation.absorber.statespace.declared_rayleigh`), None: none declared.
     """
 
     configuration: str
@@ -123,6 +129,7 @@ class AbsorberDeclaration:
     reference_mass: float | None = None
     mission: Mapping[str, Any] | None = None
     reference: Mapping[str, Any] | None = None
+    damping: Mapping[str, Any] | None = None
 
     @property
     def excitation_points(self) -> tuple[str, ...]:
@@ -306,7 +313,7 @@ def _parameters(raw: Mapping[str, Any], overrides: Mapping[str, float], path: Pa
     return params
 
 
-_ABSORBER_KEYS = {"configuration", "target", "excitation", "contact_region", "reference_mass", "mission", "reference"}
+_ABSORBER_KEYS = {"configuration", "target", "excitation", "contact_region", "reference_mass", "mission", "reference", "damping"}
 _MISSION_TIMES = ("slot", "delay", "ramp", "hold")
 
 
@@ -393,6 +400,7 @@ def _absorber(raw: Mapping[str, Any], params: Mapping[str, float], ctx: _Context
                     raise ctx.error(f"{key} must be >= 0 s; got {value}", record=where, field=key)
                 mission[key] = value
         mission = MappingProxyType(mission)
+    damping = _absorber_damping(subtable("damping", {"table", "weights", "exclude", "beta"}), params, ctx) if "damping" in table else None
     cited = table.get("reference")
     if cited is not None and not isinstance(cited, dict):
         raise ctx.error(f"reference must be a table; got {cited!r}", record=rec, field="reference")
@@ -407,7 +415,31 @@ def _absorber(raw: Mapping[str, Any], params: Mapping[str, float], ctx: _Context
         reference,
         mission,
         None if cited is None else MappingProxyType(cited),
+        damping,
     )
+
+
+def _absorber_damping(entry: Mapping[str, Any], params: Mapping[str, float], ctx: _Context) -> Mapping[str, Any]:
+    """``[absorber] damping``: ``{ beta }`` or ``{ table, weights, exclude }`` (:class:`AbsorberDeclaration`)."""
+    where = "absorber.damping"
+    if "beta" in entry:
+        if set(entry) != {"beta"}:
+            raise ctx.error("give beta alone or a table to fit (table, weights, exclude), not both", record=where, field="beta")
+        beta = evaluate(entry["beta"], params, file=ctx.file, record=where, field="beta")
+        if not beta >= 0:
+            raise ctx.error(f"beta must be >= 0 s/rad; got {beta}", record=where, field="beta")
+        return MappingProxyType({"beta": beta})
+    file = _require(entry, "table", where, ctx)
+    path = Path(str(file)) if Path(str(file)).is_absolute() else Path(ctx.file).parent / str(file)
+    if not isinstance(file, str) or not path.is_file():
+        raise ctx.error(f"no such table {file!r} (relative to the model file)", record=where, field="table")
+    weights = entry.get("weights", "none")
+    if weights not in ("none", "relative"):
+        raise ctx.error(f"weights must be 'none' or 'relative'; got {weights!r}", record=where, field="weights")
+    exclude = entry.get("exclude", [])
+    if not isinstance(exclude, list) or not all(isinstance(m, int) and not isinstance(m, bool) for m in exclude):
+        raise ctx.error(f"exclude must be a list of mode numbers; got {exclude!r}", record=where, field="exclude")
+    return MappingProxyType({"table": str(path), "weights": weights, "exclude": tuple(exclude)})
 
 
 def _check_absorber(declaration: AbsorberDeclaration, points: Mapping[str, Any], dampers: Sequence[Damper], ctx: _Context) -> None:

@@ -119,18 +119,47 @@ def test_damping_rejects_negative_values():
         WalkingDamping(alpha=float("nan"))
 
 
-def test_the_relative_rayleigh_fit_is_computed_from_table1(capsys):
-    # The walking model's default β comes from the fit to the data it was made from (Table 1,
-    # modes 2–10, relative weights), the same numbers as `modalcorr fit-rayleigh`; it used to be
-    # the hard-coded rounding (0.65, 7.9e-4).
+def test_the_relative_rayleigh_fit_is_computed_from_table1(capsys, rollo_study):
+    # Rollo's walking β comes from the fit its model file names (Table 1, modes 2–10, relative
+    # weights: [absorber] damping), the same numbers as `modalcorr fit-rayleigh`; it used to be
+    # the hard-coded rounding (0.65, 7.9e-4), then a fit of Table 1 for every model.
     import json
 
-    from correlation.absorber.statespace import WalkingDamping, relative_fit_rayleigh
+    from correlation.absorber.statespace import declared_rayleigh
     from correlation.cli import main
+    from correlation.fe.model import read_absorber_declaration
     from ema.resources import data_path
 
-    alpha, beta = relative_fit_rayleigh()
+    alpha, beta = declared_rayleigh(read_absorber_declaration())
     assert main(["fit-rayleigh", str(data_path("tables", "table1.csv")), "--weights", "relative", "--exclude", "1", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert alpha == pytest.approx(report["alpha"], rel=1e-12) and beta == pytest.approx(report["beta"], rel=1e-12)
-    assert WalkingDamping().beta == beta and abs(beta - 7.9e-4) < 0.05e-4
+    assert rollo_study.damping.beta == beta and abs(beta - 7.9e-4) < 0.05e-4
+
+
+def test_the_walking_beta_is_the_model_files_own(tmp_path):
+    # the toy walker states its β ([absorber] damping = { beta }); without the entry it has none
+    # (no Rollo β for it); a bad entry is refused naming the file, the record and the field
+    from pathlib import Path
+
+    from correlation.absorber.design import default_beta
+    from correlation.absorber.statespace import declared_rayleigh, walking_model
+    from correlation.fe.model import load_model, read_absorber_declaration
+    from ema import ModelError
+
+    toy = Path(__file__).resolve().parents[1] / "data" / "toy_walker.toml"
+    text = toy.read_text(encoding="utf-8")
+    declared = "damping = { beta = 8e-4 }"
+    assert declared in text and declared_rayleigh(read_absorber_declaration(toy)) is None
+    assert default_beta(walking_model(load_model(toy, config="standing"))) == 8e-4
+    bare = tmp_path / "bare.toml"
+    bare.write_text(text.replace(declared, ""), encoding="utf-8")
+    assert default_beta(walking_model(load_model(bare, config="standing"))) == 0.0
+    for entry, field in (('damping = { table = "nowhere.csv" }', "table"), (f'damping = {{ table = "{toy}", weights = "log" }}', "weights"),
+                         (f'damping = {{ table = "{toy}", exclude = "1" }}', "exclude"), ('damping = { beta = -1.0 }', "beta"),
+                         (f'damping = {{ beta = 1e-3, table = "{toy}" }}', "beta")):
+        bad = tmp_path / "bad.toml"
+        bad.write_text(text.replace(declared, entry), encoding="utf-8")
+        with pytest.raises(ModelError) as err:
+            read_absorber_declaration(bad)
+        assert (err.value.file, err.value.record, err.value.field) == (str(bad), "absorber.damping", field)
