@@ -18,8 +18,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "absorber",
         help="design the head absorber (walking simulation, TMD optimisation) and prove it on the truth",
         description=(
-            "Simulate Rollo's walk on its walking configuration, design a tuned mass damper for the head "
-            "(Den Hartog, then k_a × c_a optimisation on the summed wheel→head inertance), check the "
+            "Simulate the structure in the service configuration its model file declares ([absorber]; Rollo: its walk), "
+            "design a tuned mass damper for the target point (Rollo: the head; Den Hartog, then k_a × c_a optimisation "
+            "on the summed excitation→target inertance), check the "
             "constraints, size its springs, and evaluate it on the default campaign's truth model. "
             "Writes the figures and a table of the design and its constraints."
         ),
@@ -31,7 +32,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--campaign", metavar="FILE", default=None, help="campaign whose truth is the 'real robot' (default campaign)")
     parser.add_argument("--out", metavar="DIR", default="absorber", help="folder for the figures and tables (default ./absorber)")
     parser.add_argument("--mass-fraction", type=float, default=0.01, help="absorber mass over the reference mass: the model file's reference_mass, else the model's mass (default 0.01)")
-    parser.add_argument("--band", type=float, nargs=2, metavar=("LO", "HI"), default=None, help="objective band in Hz (default the paper's 2–6 Hz scaled to the head mode)")
+    parser.add_argument("--band", type=float, nargs=2, metavar=("LO", "HI"), default=None, help="objective band in Hz (default the model file's [absorber.reference] band scaled to the target mode, Rollo: the paper's 2–6 Hz; else 0.5–1.5 × the target mode)")
     parser.add_argument("--no-figures", action="store_true", help="write the tables only")
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
     parser.set_defaults(handler=run)
