@@ -68,6 +68,16 @@ def _thinned(positions: np.ndarray, labels: Sequence[str], min_gap: float) -> tu
     return keep_p, keep_l
 
 
+def _points_per_unit(ax: "Axes", span: float) -> float:
+    """Points per data unit of a square, equal-aspect axes showing ``span`` units: its drawn side
+    (the smaller of the axes box's width and height, 85 % of it: the colour bar and the labels a
+    constrained layout makes room for take the rest)."""
+    fig = ax.figure
+    box = ax.get_position()
+    side = 0.85 * min(box.width * fig.get_figwidth(), box.height * fig.get_figheight()) * 72.0
+    return side / span if span > 0 else 1.0
+
+
 def _paired_limits(xe: np.ndarray, ye: np.ndarray, x_cells: Sequence[int], y_cells: Sequence[int]) -> tuple[float, float]:
     """A square frequency range holding every paired cell (the paper's Figure 5 cut to its pairs)."""
     if not len(x_cells):
@@ -137,15 +147,15 @@ def plot_macx(
     ax.plot([lo, hi], [lo, hi], color="k", linestyle="-.", linewidth=1.0, label="iso-frequency")
     for x, y in cells:
         ax.add_patch(Rectangle((xe[x], ye[y]), xe[x + 1] - xe[x], ye[y + 1] - ye[y], fill=False, edgecolor="w", linewidth=1.5))
+    # what fits is decided on the drawn size: points per Hz of the (square, equal-aspect) axes
+    per_hz = _points_per_unit(ax, hi - lo)
     if annotate:
-        # a cell gets its value when it is at least ~2.5 % of the shown range wide and high
-        need = 0.025 * (hi - lo)
-        paired = set(cells)
+        # a cell gets its value (up to 3 digits at 6.5 pt) only where the value fits inside it
+        need_w, need_h = 3 * 0.62 * 6.5 + 2.0, 6.5 + 2.0
         for y in range(values.shape[0]):
             for x in range(values.shape[1]):
-                width, height = xe[x + 1] - xe[x], ye[y + 1] - ye[y]
-                wide = width >= need and height >= need
-                if not (wide or ((x, y) in paired and min(width, height) >= 0.6 * need)) or not (lo <= 0.5 * (xe[x] + xe[x + 1]) <= hi and lo <= 0.5 * (ye[y] + ye[y + 1]) <= hi):
+                width, height = (xe[x + 1] - xe[x]) * per_hz, (ye[y + 1] - ye[y]) * per_hz
+                if width < need_w or height < need_h or not (lo <= 0.5 * (xe[x] + xe[x + 1]) <= hi and lo <= 0.5 * (ye[y] + ye[y + 1]) <= hi):
                     continue
                 v = values[y, x]
                 ax.text(0.5 * (xe[x] + xe[x + 1]), 0.5 * (ye[y] + ye[y + 1]), f"{100 * v:.0f}", ha="center", va="center",
@@ -155,7 +165,7 @@ def plot_macx(
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("Experimental natural frequency [Hz]")
     ax.set_ylabel("Numerical natural frequency [Hz]")
-    gap = 0.025 * (hi - lo)
+    gap = (2 * 0.62 * 7 + 3.0) / per_hz  # two digits at 7 pt and a space between neighbours
     shown_t = (ft >= lo) & (ft <= hi)
     shown_f = (ff >= lo) & (ff <= hi)
     secx = ax.secondary_xaxis("top")

@@ -98,6 +98,17 @@ def plot_spectrogram(spectrogram: Any, *, ax: "Axes | None" = None, colorbar: bo
     return ax
 
 
+def _plain_log_ticks(axis: Any) -> None:
+    """Log-axis ticks at 1, 2, 3, 5 × 10ⁿ written as plain numbers (``20``, ``0.5``), the minor ones
+    unlabelled: a range under a decade otherwise gets ``6×10¹``-style labels on every minor tick,
+    which overlap."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    axis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 3.0, 5.0)))
+    axis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+    axis.set_minor_formatter(NullFormatter())
+
+
 def plot_objective_map(objective: Any, *, ax: "Axes | None" = None, colorbar: bool = True) -> "Axes":
     """Figure 9a: the objective (sum of the resonance peaks of the summed wheel→head inertance,
     m/s²/N) over the k_a × c_a grid, the grid's best point and the refined optimum marked."""
@@ -105,12 +116,14 @@ def plot_objective_map(objective: Any, *, ax: "Axes | None" = None, colorbar: bo
     mesh = ax.pcolormesh(objective.damping, objective.stiffness, objective.values, shading="auto", cmap="viridis_r")
     ax.contour(objective.damping, objective.stiffness, objective.values, levels=12, colors="w", linewidths=0.4, alpha=0.6)
     kb, cb = objective.best
-    ax.plot(cb, kb, "s", color="orange", markersize=6, label=f"grid best: k_a = {kb:.3g} N/m, c_a = {cb:.3g} N·s/m")
+    ax.plot(cb, kb, "s", color="orange", markersize=6, label=f"grid best ({kb:.3g} N/m, {cb:.3g} N·s/m)")
     if objective.optimum is not None:
         ko, co = objective.optimum
-        ax.plot(co, ko, "o", color="lime", markeredgecolor="k", markersize=7, label=f"optimum: k_a = {ko:.3g} N/m, c_a = {co:.3g} N·s/m")
+        ax.plot(co, ko, "o", color="lime", markeredgecolor="k", markersize=7, label=f"optimum ({ko:.3g} N/m, {co:.3g} N·s/m)")
     ax.set_xscale("log")
     ax.set_yscale("log")
+    _plain_log_ticks(ax.xaxis)
+    _plain_log_ticks(ax.yaxis)
     ax.set_xlabel("Absorber damping c_a [N·s/m]")
     ax.set_ylabel("Absorber stiffness k_a [N/m]")
     ax.legend(fontsize=7, loc="upper right")

@@ -103,3 +103,27 @@ def test_truth_differs_from_the_nominal_by_the_campaigns_effects(rollo_study):
     assert abs(truth.target.frequency / rollo_study.target.frequency - 1) > 0.01
     assert truth.target.zeta > rollo_study.target.zeta
     assert truth.damping.alpha == 0.0 and truth.damping.wheel_c == rollo_study.damping.wheel_c
+
+
+def test_the_objective_map_labels_its_log_axes_in_plain_numbers_that_do_not_overlap(rollo_design):
+    # Figure 9a: k_a over 0.4–2.5 × Den Hartog's (under a decade) had a 6×10¹-style label on every
+    # minor tick, overlapping at the report's sizes (issue 18)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from correlation.absorber.plot import plot_objective_map
+
+    for size in ((6.4, 5.0), (4.0, 3.2)):
+        fig = Figure(figsize=size, layout="constrained")
+        ax = plot_objective_map(rollo_design.map, ax=fig.subplots())
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        renderer = canvas.get_renderer()
+        for axis in (ax.xaxis, ax.yaxis):
+            shown = [t for t in axis.get_ticklabels(which="both") if t.get_visible() and t.get_text()]
+            lo, hi = sorted(axis.get_view_interval())
+            inside = [t for t, v in zip(axis.get_ticklabels(), axis.get_ticklocs()) if lo <= v <= hi and t.get_text()]
+            assert len(inside) >= 3, [t.get_text() for t in inside]
+            assert all("10^" not in t.get_text() and "times" not in t.get_text() for t in shown)
+            boxes = [t.get_window_extent(renderer) for t in inside]
+            assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
