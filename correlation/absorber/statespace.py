@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import functools
 import math
+from pathlib import Path
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any, Literal, Mapping, Sequence
@@ -95,6 +96,8 @@ def declared_rayleigh(declaration: AbsorberDeclaration | None) -> tuple[float, f
     d = None if declaration is None else declaration.damping
     if d is None or "table" not in d:
         return None
+    if not Path(d["table"]).is_file():
+        raise InputError(f"no such damping table {d['table']!r}", file=d.get("file"), record="absorber.damping", field="table")
     return _rayleigh_fit(str(d["table"]), str(d["weights"]), tuple(d["exclude"]))
 
 

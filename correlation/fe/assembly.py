@@ -154,6 +154,10 @@ class Structure:
         Named points: name → node id.
     groups
         Named groups of regions: name → region names (e.g. ``left_leg`` → its modules' regions).
+    suspension
+        The regions of the springs that are the test's suspension, not structure (a model file's
+        configuration ``springs``, e.g. elastic bands): a mode whose strain energy is mostly there
+        is a rigid-body mode (:func:`~correlation.fe.eigen.solve_modes`). Empty: none.
     """
 
     node_ids: np.ndarray
@@ -166,6 +170,7 @@ class Structure:
     fixed: tuple[DOF, ...] = ()
     points: Mapping[str, int] = field(default_factory=dict)
     groups: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    suspension: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         ids = np.asarray(self.node_ids, dtype=np.int64).reshape(-1)
@@ -179,7 +184,7 @@ class Structure:
             raise InputError(f"duplicate node id {int(values[counts > 1][0])}", field="node_ids")
         object.__setattr__(self, "node_ids", _ro(ids))
         object.__setattr__(self, "coords", _ro(coords))
-        for name in ("beams", "masses", "springs", "dampers", "rigid_links", "fixed"):
+        for name in ("beams", "masses", "springs", "dampers", "rigid_links", "fixed", "suspension"):
             object.__setattr__(self, name, tuple(getattr(self, name)))
         object.__setattr__(self, "points", MappingProxyType(dict(self.points)))
         object.__setattr__(self, "groups", MappingProxyType({k: tuple(v) for k, v in self.groups.items()}))
@@ -240,15 +245,9 @@ class Structure:
         names |= {s.region for s in self.springs} | {d.region for d in self.dampers}
         return tuple(sorted(names))
 
-    @property
-    def suspension(self) -> tuple[str, ...]:
-        """The regions of the springs to ground (a configuration's ``springs``: the test's
-        suspension, e.g. elastic bands), in order; empty for a structure that hangs on none."""
-        return tuple(dict.fromkeys(s.region for s in self.springs if s.b is None))
-
     def suspension_springs(self) -> tuple["Spring", ...]:
-        """The springs to ground (:attr:`suspension`)."""
-        return tuple(s for s in self.springs if s.b is None)
+        """The springs of the :attr:`suspension` regions."""
+        return tuple(s for s in self.springs if s.region in self.suspension)
 
     def region_nodes(self, region: str) -> np.ndarray:
         """Ids of the nodes touched by the elements of a region or group."""

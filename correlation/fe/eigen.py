@@ -234,7 +234,7 @@ def solve_modes(
     suspension
         Regions whose stiffness is not structural (the test's elastic bands): a mode with less
         than half of its strain energy in the rest is flagged rigid. None (default): the
-        structure's springs to ground (:attr:`Structure.suspension`, the configuration's ``springs``).
+        structure's own (:attr:`Structure.suspension`: a model file's configuration ``springs``).
     describe
         ``describe(assembly, shape, frequency) -> str``; default :func:`describe_generic`.
     shift_hz

@@ -430,16 +430,20 @@ def _absorber_damping(entry: Mapping[str, Any], params: Mapping[str, float], ctx
             raise ctx.error(f"beta must be >= 0 s/rad; got {beta}", record=where, field="beta")
         return MappingProxyType({"beta": beta})
     file = _require(entry, "table", where, ctx)
-    path = Path(str(file)) if Path(str(file)).is_absolute() else Path(ctx.file).parent / str(file)
-    if not isinstance(file, str) or not path.is_file():
-        raise ctx.error(f"no such table {file!r} (relative to the model file)", record=where, field="table")
+    if not isinstance(file, str) or not file:
+        raise ctx.error(f"table must be a file name; got {file!r}", record=where, field="table")
+    path = Path(file) if Path(file).is_absolute() else Path(ctx.file).parent / file
+    if not path.is_file() and not Path(file).is_absolute():
+        shipped = data_path("models") / file  # a copy of a shipped model still finds the shipped table
+        path = shipped if shipped.is_file() else path
     weights = entry.get("weights", "none")
     if weights not in ("none", "relative"):
         raise ctx.error(f"weights must be 'none' or 'relative'; got {weights!r}", record=where, field="weights")
     exclude = entry.get("exclude", [])
     if not isinstance(exclude, list) or not all(isinstance(m, int) and not isinstance(m, bool) for m in exclude):
         raise ctx.error(f"exclude must be a list of mode numbers; got {exclude!r}", record=where, field="exclude")
-    return MappingProxyType({"table": str(path), "weights": weights, "exclude": tuple(exclude)})
+    # the table is read when the fit is needed (a missing one is refused then, naming this field)
+    return MappingProxyType({"table": str(path), "weights": weights, "exclude": tuple(exclude), "file": ctx.file})
 
 
 def _check_absorber(declaration: AbsorberDeclaration, points: Mapping[str, Any], dampers: Sequence[Damper], ctx: _Context) -> None:
@@ -845,6 +849,7 @@ def load_model(
             ids, np.array([coords[i] for i in ids]), beams=tuple(beams), masses=tuple(masses),
             springs=tuple(lumped_springs), dampers=tuple(dampers), rigid_links=tuple(links) + spring_links_all,
             fixed=tuple(fixed), points={k: p.node for k, p in points.items()}, groups=groups,
+            suspension=tuple(dict.fromkeys(s.region for s in lumped_springs)),
         )
     except ModelError:
         raise

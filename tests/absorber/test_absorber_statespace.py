@@ -155,7 +155,12 @@ def test_the_walking_beta_is_the_model_files_own(tmp_path):
     bare = tmp_path / "bare.toml"
     bare.write_text(text.replace(declared, ""), encoding="utf-8")
     assert default_beta(walking_model(load_model(bare, config="standing"))) == 0.0
-    for entry, field in (('damping = { table = "nowhere.csv" }', "table"), (f'damping = {{ table = "{toy}", weights = "log" }}', "weights"),
+    missing = tmp_path / "missing.toml"
+    missing.write_text(text.replace(declared, 'damping = { table = "nowhere.csv" }'), encoding="utf-8")
+    with pytest.raises(InputError) as err:  # read when the fit is needed
+        default_beta(walking_model(load_model(missing, config="standing")))
+    assert (err.value.file, err.value.record, err.value.field) == (str(missing), "absorber.damping", "table") and "nowhere.csv" in str(err.value)
+    for entry, field in ((f'damping = {{ table = "{toy}", weights = "log" }}', "weights"),
                          (f'damping = {{ table = "{toy}", exclude = "1" }}', "exclude"), ('damping = { beta = -1.0 }', "beta"),
                          (f'damping = {{ beta = 1e-3, table = "{toy}" }}', "beta")):
         bad = tmp_path / "bad.toml"
