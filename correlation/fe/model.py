@@ -111,6 +111,12 @@ class AbsorberDeclaration:
     reference
         The published absorber the file cites (``[absorber.reference]``, as written; read by
         :func:`correlation.absorber.reference.read_reference`), None if it cites none.
+    damping
+        The structure's distributed (stiffness-proportional) damping in service: ``{ beta }``
+        (s/rad), or the measured modes a Rayleigh fit gives it from (``{ table, weights, exclude
+        }``: a damping table as ``modalcorr fit-rayleigh`` reads it, its path resolved against
+        the model file, ``"none"``/``"relative"`` weights, the mode numbers left out;
+        :func:`correlation.absorber.statespace.declared_rayleigh`), None: none declared.
     """
 
     configuration: str
@@ -123,6 +129,7 @@ class AbsorberDeclaration:
     reference_mass: float | None = None
     mission: Mapping[str, Any] | None = None
     reference: Mapping[str, Any] | None = None
+    damping: Mapping[str, Any] | None = None
 
     @property
     def excitation_points(self) -> tuple[str, ...]:
@@ -306,7 +313,7 @@ def _parameters(raw: Mapping[str, Any], overrides: Mapping[str, float], path: Pa
     return params
 
 
-_ABSORBER_KEYS = {"configuration", "target", "excitation", "contact_region", "reference_mass", "mission", "reference"}
+_ABSORBER_KEYS = {"configuration", "target", "excitation", "contact_region", "reference_mass", "mission", "reference", "damping"}
 _MISSION_TIMES = ("slot", "delay", "ramp", "hold")
 
 
@@ -393,6 +400,7 @@ def _absorber(raw: Mapping[str, Any], params: Mapping[str, float], ctx: _Context
                     raise ctx.error(f"{key} must be >= 0 s; got {value}", record=where, field=key)
                 mission[key] = value
         mission = MappingProxyType(mission)
+    damping = _absorber_damping(subtable("damping", {"table", "weights", "exclude", "beta"}), params, ctx) if "damping" in table else None
     cited = table.get("reference")
     if cited is not None and not isinstance(cited, dict):
         raise ctx.error(f"reference must be a table; got {cited!r}", record=rec, field="reference")
@@ -407,7 +415,35 @@ def _absorber(raw: Mapping[str, Any], params: Mapping[str, float], ctx: _Context
         reference,
         mission,
         None if cited is None else MappingProxyType(cited),
+        damping,
     )
+
+
+def _absorber_damping(entry: Mapping[str, Any], params: Mapping[str, float], ctx: _Context) -> Mapping[str, Any]:
+    """``[absorber] damping``: ``{ beta }`` or ``{ table, weights, exclude }`` (:class:`AbsorberDeclaration`)."""
+    where = "absorber.damping"
+    if "beta" in entry:
+        if set(entry) != {"beta"}:
+            raise ctx.error("give beta alone or a table to fit (table, weights, exclude), not both", record=where, field="beta")
+        beta = evaluate(entry["beta"], params, file=ctx.file, record=where, field="beta")
+        if not beta >= 0:
+            raise ctx.error(f"beta must be >= 0 s/rad; got {beta}", record=where, field="beta")
+        return MappingProxyType({"beta": beta})
+    file = _require(entry, "table", where, ctx)
+    if not isinstance(file, str) or not file:
+        raise ctx.error(f"table must be a file name; got {file!r}", record=where, field="table")
+    path = Path(file) if Path(file).is_absolute() else Path(ctx.file).parent / file
+    if not path.is_file() and not Path(file).is_absolute():
+        shipped = data_path("models") / file  # a copy of a shipped model still finds the shipped table
+        path = shipped if shipped.is_file() else path
+    weights = entry.get("weights", "none")
+    if weights not in ("none", "relative"):
+        raise ctx.error(f"weights must be 'none' or 'relative'; got {weights!r}", record=where, field="weights")
+    exclude = entry.get("exclude", [])
+    if not isinstance(exclude, list) or not all(isinstance(m, int) and not isinstance(m, bool) for m in exclude):
+        raise ctx.error(f"exclude must be a list of mode numbers; got {exclude!r}", record=where, field="exclude")
+    # the table is read when the fit is needed (a missing one is refused then, naming this field)
+    return MappingProxyType({"table": str(path), "weights": weights, "exclude": tuple(exclude), "file": ctx.file})
 
 
 def _check_absorber(declaration: AbsorberDeclaration, points: Mapping[str, Any], dampers: Sequence[Damper], ctx: _Context) -> None:
@@ -813,6 +849,7 @@ def load_model(
             ids, np.array([coords[i] for i in ids]), beams=tuple(beams), masses=tuple(masses),
             springs=tuple(lumped_springs), dampers=tuple(dampers), rigid_links=tuple(links) + spring_links_all,
             fixed=tuple(fixed), points={k: p.node for k, p in points.items()}, groups=groups,
+            suspension=tuple(dict.fromkeys(s.region for s in lumped_springs)),
         )
     except ModelError:
         raise
