@@ -44,10 +44,8 @@ __all__ = [
     "read_absorber_declaration",
     "read_overrides",
     "default_model_path",
-    "CONFIGURATIONS",
+    "declared_configuration",
 ]
-
-CONFIGURATIONS = ("free", "walking", "spring-test")
 
 
 def default_model_path() -> Path:
@@ -110,6 +108,9 @@ class AbsorberDeclaration:
         The service manoeuvre (for a walking robot: its steps), None if the file gives none:
         ``steps`` (a tuple of ``(group, length m)``) and optionally ``slot``, ``delay``, ``ramp``,
         ``hold`` (s), as :class:`correlation.absorber.walking.Mission` takes them.
+    reference
+        The published absorber the file cites (``[absorber.reference]``, as written; read by
+        :func:`correlation.absorber.reference.read_reference`), None if it cites none.
     """
 
     configuration: str
@@ -121,6 +122,7 @@ class AbsorberDeclaration:
     target_zeta: float | None = None
     reference_mass: float | None = None
     mission: Mapping[str, Any] | None = None
+    reference: Mapping[str, Any] | None = None
 
     @property
     def excitation_points(self) -> tuple[str, ...]:
@@ -135,7 +137,7 @@ class FEModel:
     Attributes
     ----------
     name, file, config
-        Model name, source file, configuration (``free``, ``walking``, ``spring-test``).
+        Model name, source file, configuration (one of the file's ``[configurations]``).
     structure
         Nodes and elements, boundary conditions and suspension included.
     points
@@ -304,7 +306,7 @@ def _parameters(raw: Mapping[str, Any], overrides: Mapping[str, float], path: Pa
     return params
 
 
-_ABSORBER_KEYS = {"configuration", "target", "excitation", "contact_region", "reference_mass", "mission"}
+_ABSORBER_KEYS = {"configuration", "target", "excitation", "contact_region", "reference_mass", "mission", "reference"}
 _MISSION_TIMES = ("slot", "delay", "ramp", "hold")
 
 
@@ -391,6 +393,9 @@ def _absorber(raw: Mapping[str, Any], params: Mapping[str, float], ctx: _Context
                     raise ctx.error(f"{key} must be >= 0 s; got {value}", record=where, field=key)
                 mission[key] = value
         mission = MappingProxyType(mission)
+    cited = table.get("reference")
+    if cited is not None and not isinstance(cited, dict):
+        raise ctx.error(f"reference must be a table; got {cited!r}", record=rec, field="reference")
     return AbsorberDeclaration(
         configuration,
         name(_require(target, "point", f"{rec}.target", ctx), f"{rec}.target", "point"),
@@ -401,6 +406,7 @@ def _absorber(raw: Mapping[str, Any], params: Mapping[str, float], ctx: _Context
         zeta,
         reference,
         mission,
+        None if cited is None else MappingProxyType(cited),
     )
 
 
@@ -465,10 +471,44 @@ def read_overrides(path: str | Path) -> dict[str, float]:
     return out
 
 
+#: The keys of ``[model]`` that name a configuration: ``configuration``, the one a model is loaded
+#: in when none is asked (the modal test's; default the file's first configuration), and
+#: ``spring_test``, the fixed–free spring test of :mod:`correlation.update.spires`.
+CONFIGURATION_KEYS = ("configuration", "spring_test")
+
+
+def _declared(raw: Mapping[str, Any], path: Path, key: str) -> str:
+    configs = raw.get("configurations", {})
+    if not isinstance(configs, dict) or not configs:
+        raise InputError("the model file declares no configuration ([configurations.<name>] tables)", file=str(path), record="configurations")
+    header = raw.get("model", {})
+    name = header.get(key) if isinstance(header, dict) else None
+    if name is None:
+        if key != "configuration":
+            raise InputError(f"the model file names no {key.replace('_', ' ')} configuration ([model] {key} = \"<configuration>\")", file=str(path), record="model", field=key)
+        return next(iter(configs))
+    if not isinstance(name, str) or name not in configs:
+        raise InputError(f"[model] {key} = {name!r} is not a configuration of the file; it declares: {', '.join(configs)}", file=str(path), record="model", field=key)
+    return name
+
+
+def declared_configuration(path: str | Path | None = None, key: str = "configuration") -> str:
+    """The configuration a model file names in ``[model]`` under ``key`` (:data:`CONFIGURATION_KEYS`).
+
+    ``configuration`` (the default): the one :func:`load_model` loads when none is asked, else the
+    file's first configuration. Raises :class:`InputError` naming the file and field when the file
+    names none (``spring_test``) or names one it does not declare.
+    """
+    if key not in CONFIGURATION_KEYS:
+        raise InputError(f"key must be one of {CONFIGURATION_KEYS}; got {key!r}", field="key")
+    path = Path(path) if path is not None else default_model_path()
+    return _declared(_read(path), path, key)
+
+
 def load_model(
     path: str | Path | None = None,
     *,
-    config: str = "free",
+    config: str | None = None,
     overrides: Mapping[str, float] | None = None,
 ) -> FEModel:
     """Load and validate a model file.
@@ -478,7 +518,8 @@ def load_model(
     path
         A ``.toml`` or ``.json`` model file; default the shipped Rollo model.
     config
-        A configuration defined in the file (Rollo: ``free``, ``walking``, ``spring-test``).
+        A configuration defined in the file; None: the one its ``[model]`` table names under
+        ``configuration``, else its first (:func:`declared_configuration`).
     overrides
         Parameter name → value, replacing the file's value before dependent parameters are
         evaluated (calibration and sensitivity studies).
@@ -519,8 +560,10 @@ def load_model(
 
     # Configuration.
     configs = raw.get("configurations", {})
-    if config not in configs:
-        raise InputError(f"unknown configuration {config!r}; the file defines: {', '.join(configs) or 'none'}", file=str(path), field="config")
+    if config is None:
+        config = _declared(raw, path, "configuration")
+    elif config not in configs:
+        raise InputError(f"unknown configuration {config!r}; the file declares: {', '.join(configs) or 'none'} ([configurations.<name>])", file=str(path), field="config")
     conf = configs[config]
     parts = set(conf.get("parts", ["robot"]))
 
