@@ -90,6 +90,8 @@ def block_problems(
     """
     if not checks.enabled and force_peaks is None:
         return [[] for _ in hits]
+    if work is not None and (work.shape != block.shape or np.may_share_memory(work, block)):
+        raise InputError(f"work must be a separate array of the block's shape {block.shape}", field="work")
     a = np.abs(block, out=work)
     k, c, n = a.shape
     flat = a.reshape(k * c, n)  # a view: a is our own copy

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ema import DOF, Hit
+from ema import DOF, Hit, InputError
 from ema.signal.hits import HitChecks, block_problems, hit_problems, low_force_problems
 
 FS, N, PRE = 1024.0, 512, 0.05
@@ -149,7 +149,7 @@ def test_random_blocks_match_the_definition_word_for_word(seed):
     assert any(got) and not all(got)  # the draw has both good and faulty hits
 
 
-def test_block_is_not_changed_and_disabled_checks_still_report_peaks():
+def test_block_is_not_changed_disabled_checks_still_report_peaks_and_work_is_only_scratch():
     f, r, _ = _designed()["double and clipped"]
     block = np.concatenate((f[None], r))[None]
     before = block.copy()
@@ -158,6 +158,11 @@ def test_block_is_not_changed_and_disabled_checks_still_report_peaks():
     peaks = np.empty(1)
     assert block_problems(block, [_hit(f, r)], HitChecks(enabled=False), force_peaks=peaks) == [[]]
     assert peaks[0] == np.abs(f).max()
+    work = np.full_like(block, np.nan)  # a caller's scratch array: the same reasons, block untouched
+    assert block_problems(block, [_hit(f, r)], work=work) == block_problems(block, [_hit(f, r)])
+    assert np.array_equal(block, before) and np.array_equal(work, np.abs(block))
+    with pytest.raises(InputError, match="separate array"):
+        block_problems(block, [_hit(f, r)], work=block)  # |block| would overwrite the data
 
 
 def test_low_force_against_the_median():
