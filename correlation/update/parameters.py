@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal, Mapping
 
@@ -110,7 +110,7 @@ class Parameter:
 class UpdateSettings:
     """Settings of the continuous update (see :func:`correlation.update.sensitivity.update_parameters`)."""
 
-    config: str = "free"
+    config: str | None = None  # None: the model file's own (its [model] configuration, else its first)
     modes: int = 20
     band_hz: tuple[float, float] = (0.0, math.inf)
     min_macx: float = 0.5
@@ -221,8 +221,8 @@ def check_target(kind: str, target: Any, model: Any, *, file: str, record: str) 
         if target not in joints:
             raise ModelError(f"no rigid joint {target!r} in the model; known: {', '.join(sorted(set(joints)))}", file=file, record=record, field="joint")
     elif kind == "bands":
-        if not [x for x in s.springs if x.region == "bands"]:
-            raise ModelError(f"the model has no suspension bands (configuration {model.config!r})", file=file, record=record, field="type")
+        if not s.suspension:
+            raise ModelError(f"the model has no suspension (no springs to ground in configuration {model.config!r})", file=file, record=record, field="type")
     elif kind == "model":
         if target not in model.parameters:
             raise ModelError(f"no model parameter {target!r} in {model.file}; known: {', '.join(model.parameters)}", file=file, record=record, field="parameter")
@@ -284,7 +284,7 @@ def _parameter(entry: Any, k: int, model: Any, file: str) -> Parameter:
     elif kind == "model" and model is not None:
         default_start = model.parameters[target]
     elif kind == "bands" and model is not None:
-        default_start = [x for x in model.structure.springs if x.region == "bands"][0].value
+        default_start = model.structure.suspension_springs()[0].value
     else:
         default_start = None
     start = _number(entry, "start", file=file, record=record, default=default_start)
@@ -352,6 +352,8 @@ def load_update_setup(path: str | Path, model: Any = None) -> UpdateSetup:
         raise ModelError(f"unknown setting(s) {sorted(extra)}; allowed: {sorted(allowed)}", file=file, record="update", field=sorted(extra)[0])
     try:
         settings = UpdateSettings(**{k: (tuple(v) if k == "band_hz" else v) for k, v in up.items()})
+        if settings.config is None and model is not None:
+            settings = replace(settings, config=model.config)
     except (InputError, TypeError) as err:
         f = getattr(err, "field", None)
         raise ModelError(getattr(err, "message", str(err)), file=file, record="update", field=f) from err

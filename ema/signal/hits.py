@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import statistics
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -64,49 +65,81 @@ def _longest_runs(at: np.ndarray) -> np.ndarray:
     return out.reshape(at.shape[:-1])
 
 
-def block_problems(block: np.ndarray, hits: Sequence[Hit], checks: HitChecks = HitChecks()) -> list[list[str]]:
+def block_problems(
+    block: np.ndarray,
+    hits: Sequence[Hit],
+    checks: HitChecks = HitChecks(),
+    *,
+    force_peaks: np.ndarray | None = None,
+    work: np.ndarray | None = None,
+) -> list[list[str]]:
     """The reasons to reject each hit on its own (double hit, clipping), all at once.
 
     ``block`` holds the hits' raw channels, ``(n_hits, 1 + n_outputs, n_samples)``: the force in
     channel 0, then the responses (as :class:`~ema.records.Hit` has them); ``hits`` gives their
-    sampling rate, pretrigger and output DOFs. Empty lists for good hits.
+    sampling rate, pretrigger and output DOFs. Empty lists for good hits. ``force_peaks``, if
+    given (an array of ``n_hits``), receives each hit's peak force ``max |f|`` (for
+    :func:`low_force_problems`, without another pass over the force). ``work``, if given (a
+    float array of ``block``'s shape, not ``block`` itself), is overwritten with ``|block|``
+    instead of a new array (a caller that checks block after block reuses its pages).
+
+    Two passes over ``|block|`` whatever the number of hits: the peak of every channel
+    (``argmax``) and the largest value left when each peak sample is set aside (a channel can
+    only be clipped if its peak value occurs twice: only such channels are scanned for the
+    run); then the double-hit search on each hit's force after its peak.
     """
+    if not checks.enabled and force_peaks is None:
+        return [[] for _ in hits]
+    if work is not None and (work.shape != block.shape or np.may_share_memory(work, block)):
+        raise InputError(f"work must be a separate array of the block's shape {block.shape}", field="work")
+    a = np.abs(block, out=work)
+    k, c, n = a.shape
+    flat = a.reshape(k * c, n)  # a view: a is our own copy
+    cols = flat.argmax(axis=-1)  # first sample of each channel's peak
+    rows = np.arange(k * c)
+    peak = flat[rows, cols]
+    fpeak = peak.reshape(k, c)[:, 0]
+    if force_peaks is not None:
+        force_peaks[...] = fpeak
     if not checks.enabled:
         return [[] for _ in hits]
-    a = np.abs(block)
-    peak = a.max(axis=-1)  # (k, c)
-    # clipping: the peak value held for clip_run samples (only channels with two peak samples are scanned)
-    at = a >= peak[:, :, None] * (1 - 1e-9)
-    runs = np.count_nonzero(at, axis=-1)
-    many = runs >= 2
+    # clipping: the peak value held for clip_run samples; a second sample at the peak first
+    threshold = peak * (1 - 1e-9)
+    flat[rows, cols] = -1.0  # the peak samples set aside, put back below
+    many = flat.max(axis=-1) >= threshold
+    flat[rows, cols] = peak
+    clipped = np.zeros(k * c, dtype=bool)
     if many.any():
-        runs[many] = _longest_runs(at[many])
-    clipped = (runs >= checks.clip_run) & (peak > 0)
-    # double hit: after the force falls below pulse_end_ratio × peak, the largest value that follows
-    fpeak = peak[:, 0]
-    second = np.full(len(hits), -1)
-    second_peak = np.zeros(len(hits))
-    for i in range(len(hits)):  # one slice of the force after its peak per hit
-        p = int(np.argmax(a[i, 0]))
-        tail = a[i, 0, p:]
-        below = np.flatnonzero(tail < checks.pulse_end_ratio * fpeak[i])
-        if below.size:
-            rest = tail[below[0] :]
-            k = int(np.argmax(rest))
-            second[i], second_peak[i] = p + below[0] + k, rest[k]
+        clipped[many] = (_longest_runs(flat[many] >= threshold[many][:, None]) >= checks.clip_run) & (peak[many] > 0)
+    clipped = clipped.reshape(k, c)
+    # double hit: after the force falls below pulse_end_ratio × peak, the largest value that follows.
+    # One hit at a time on its force alone: a boolean argmax stops at the first True, so the
+    # search for the pulse's end reads only the pulse (measured: 4× faster than the same on
+    # the (hits, samples) array with masks).
+    start = cols.reshape(k, c)[:, 0].tolist()
+    fpeaks = fpeak.tolist()
     out = []
     for i, hit in enumerate(hits):
         problems = []
-        if fpeak[i] < checks.min_force or fpeak[i] == 0:
-            problems.append(f"force peak {fpeak[i]:.3g} N is below the minimum {checks.min_force:.3g} N")
-        if second[i] >= 0 and second_peak[i] > checks.double_hit_ratio * fpeak[i]:
-            t = second[i] / hit.sampling_rate - hit.pretrigger
-            problems.append(f"double hit: a second impact of {100 * second_peak[i] / fpeak[i]:.0f} % of the peak at {t:.4f} s after the trigger")
+        f_max = fpeaks[i]
+        if f_max < checks.min_force or f_max == 0:
+            problems.append(f"force peak {f_max:.3g} N is below the minimum {checks.min_force:.3g} N")
+        tail = a[i, 0, start[i] :]
+        below = tail < checks.pulse_end_ratio * f_max
+        j = int(below.argmax())
+        if below[j]:
+            rest = tail[j:]
+            m = int(rest.argmax())
+            second = float(rest[m])
+            if second > checks.double_hit_ratio * f_max:
+                t = (start[i] + j + m) / hit.sampling_rate - hit.pretrigger
+                problems.append(f"double hit: a second impact of {100 * second / f_max:.0f} % of the peak at {t:.4f} s after the trigger")
         if clipped[i, 0]:
             problems.append("force channel clipped (overload): its peak value is held for several samples")
-        for j, dof in enumerate(hit.outputs):
-            if clipped[i, 1 + j]:
-                problems.append(f"response {dof} clipped (overload): its peak value is held for several samples")
+        if clipped[i, 1:].any():
+            for j, dof in enumerate(hit.outputs):
+                if clipped[i, 1 + j]:
+                    problems.append(f"response {dof} clipped (overload): its peak value is held for several samples")
         out.append(problems)
     return out
 
@@ -123,7 +156,7 @@ def low_force_problems(peaks: np.ndarray, checks: HitChecks = HitChecks()) -> li
     peaks = np.asarray(peaks, dtype=float)
     if not checks.enabled or peaks.size < 2:
         return [None] * peaks.size
-    median = float(np.median(peaks))
+    median = float(statistics.median(peaks.tolist()))  # a handful of hits: no numpy call overhead
     return [
         f"force peak {p:.3g} N is below {100 * checks.low_force_ratio:.0f} % of the median {median:.3g} N at this DOF"
         if p < checks.low_force_ratio * median

@@ -6,19 +6,19 @@ import numpy as np
 import pytest
 
 from correlation.absorber.design import (
-    PAPER_TARGET_ZETA,
     centre_of_gravity,
     check_constraints,
     default_band,
     walk,
     walking_study,
 )
+from correlation.absorber.reference import declared_reference
 from correlation.absorber.statespace import WalkingDamping
 
 
 def test_calibrated_contacts_give_the_head_mode_the_papers_damping(rollo_study):
     # Paper, Section 4.2: the on-floor head mode has ζ = 2.2 %.
-    assert rollo_study.target.zeta == pytest.approx(PAPER_TARGET_ZETA, abs=1e-6)
+    assert rollo_study.target.zeta == pytest.approx(0.022, abs=1e-6)
     assert rollo_study.damping.alpha == 0.0 and rollo_study.damping.wheel_c > 0
     # the head mode swings the head along z: the legs bend in the motion direction
     assert "motion direction" in rollo_study.target.description
@@ -36,7 +36,9 @@ def test_head_mode_has_the_smallest_effective_mass_at_the_head(rollo_study):
 
 def test_design_lowers_the_summed_inertance_peak_and_splits_the_head_mode(rollo_study, rollo_design):
     d = rollo_design
-    assert d.band == pytest.approx(default_band(rollo_study.target.frequency))
+    # the paper's 2–6 Hz around its 4.1 Hz head mode (rollo.toml's [absorber.reference]), scaled to ours
+    assert d.band == pytest.approx(default_band(rollo_study.target.frequency, declared_reference()))
+    assert d.band == pytest.approx((2.0 * rollo_study.target.frequency / 4.1, 6.0 * rollo_study.target.frequency / 4.1), rel=1e-12)
     # paper, Section 4.2: m_a = 0.01 m_tot = 0.3 kg with m_tot = 30 kg (the model file's reference_mass)
     assert rollo_study.reference_mass == 30.0 and d.absorber.mass == pytest.approx(0.3, rel=1e-12)
     assert d.mass_fraction == pytest.approx(0.01, rel=1e-12)
@@ -101,3 +103,27 @@ def test_truth_differs_from_the_nominal_by_the_campaigns_effects(rollo_study):
     assert abs(truth.target.frequency / rollo_study.target.frequency - 1) > 0.01
     assert truth.target.zeta > rollo_study.target.zeta
     assert truth.damping.alpha == 0.0 and truth.damping.wheel_c == rollo_study.damping.wheel_c
+
+
+def test_the_objective_map_labels_its_log_axes_in_plain_numbers_that_do_not_overlap(rollo_design):
+    # Figure 9a: k_a over 0.4–2.5 × Den Hartog's (under a decade) had a 6×10¹-style label on every
+    # minor tick, overlapping at the report's sizes (issue 18)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from correlation.absorber.plot import plot_objective_map
+
+    for size in ((6.4, 5.0), (4.0, 3.2)):
+        fig = Figure(figsize=size, layout="constrained")
+        ax = plot_objective_map(rollo_design.map, ax=fig.subplots())
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        renderer = canvas.get_renderer()
+        for axis in (ax.xaxis, ax.yaxis):
+            shown = [t for t in axis.get_ticklabels(which="both") if t.get_visible() and t.get_text()]
+            lo, hi = sorted(axis.get_view_interval())
+            inside = [t for t, v in zip(axis.get_ticklabels(), axis.get_ticklocs()) if lo <= v <= hi and t.get_text()]
+            assert len(inside) >= 3, [t.get_text() for t in inside]
+            assert all("10^" not in t.get_text() and "times" not in t.get_text() for t in shown)
+            boxes = [t.get_window_extent(renderer) for t in inside]
+            assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
