@@ -504,17 +504,18 @@ def centre_of_gravity(walking: WalkingModel) -> tuple[float, np.ndarray]:
 
 @dataclass(frozen=True)
 class Constraints:
-    """The admissible-modification constraints and where the design stands (SI units)."""
+    """The admissible-modification constraints and where the design stands (SI units). A limit
+    the model file does not declare is None, and its ``*_ok`` is None: not judged."""
 
     added_mass: float
     total_mass: float
     mass_fraction: float
-    mass_limit: float
+    mass_limit: float | None
     cog_height_before: float
     cog_height_after: float
-    cog_rise_limit: float
+    cog_rise_limit: float | None
     stroke: float
-    stroke_limit: float
+    stroke_limit: float | None
     locomotion_change: float
     locomotion_limit: float
 
@@ -523,16 +524,16 @@ class Constraints:
         return self.cog_height_after - self.cog_height_before
 
     @property
-    def mass_ok(self) -> bool:
-        return self.mass_fraction <= self.mass_limit * (1 + 1e-12)
+    def mass_ok(self) -> bool | None:
+        return None if self.mass_limit is None else self.mass_fraction <= self.mass_limit * (1 + 1e-12)
 
     @property
-    def cog_ok(self) -> bool:
-        return self.cog_rise <= self.cog_rise_limit
+    def cog_ok(self) -> bool | None:
+        return None if self.cog_rise_limit is None else self.cog_rise <= self.cog_rise_limit
 
     @property
-    def stroke_ok(self) -> bool:
-        return self.stroke <= self.stroke_limit
+    def stroke_ok(self) -> bool | None:
+        return None if self.stroke_limit is None else self.stroke <= self.stroke_limit
 
     @property
     def locomotion_ok(self) -> bool:
@@ -540,7 +541,8 @@ class Constraints:
 
     @property
     def all_ok(self) -> bool:
-        return self.mass_ok and self.cog_ok and self.stroke_ok and self.locomotion_ok
+        """Every declared limit met (the undeclared ones are not judged)."""
+        return all(v is not False for v in (self.mass_ok, self.cog_ok, self.stroke_ok, self.locomotion_ok))
 
 
 def check_constraints(
@@ -548,15 +550,17 @@ def check_constraints(
     comparison: WalkComparison,
     *,
     absorber_height: float | None = None,
-    mass_limit: float = 0.01,
-    cog_rise_limit: float = 0.03,
-    stroke_limit: float = 0.003,
+    mass_limit: float | None = None,
+    cog_rise_limit: float | None = None,
+    stroke_limit: float | None = None,
     locomotion_limit: float | None = None,
     total_mass: float | None = None,
     mission: Mission | None = None,
 ) -> Constraints:
-    """Mass ≤ 1 % of the total, centre of gravity rise ≤ 3 cm (paper, Section 2.1), stroke
-    (paper: < 3 mm), locomotion unchanged (default limit: 1 % of the mission's distance).
+    """The added mass (fraction of the total), the centre of gravity's rise (m) and the absorber's
+    stroke (m) against the limits given, else those of the model file's ``[absorber]`` ``limits``
+    (Rollo: the paper's 1 %, 3 cm, 3 mm, Sections 2.1 and 4.3), else not judged; the locomotion
+    unchanged (default limit: 1 % of the mission's distance).
 
     ``absorber_height`` (m above the floor) defaults to the target point's (Rollo: the beam axis,
     an upper bound for a box hung under the beam); ``total_mass`` (kg, the mass limit's reference) to the
@@ -571,6 +575,9 @@ def check_constraints(
     mission = design.study.mission if mission is None else mission
     distance = max(float(v[-1]) for v in mission.targets().values())
     loco_limit = 0.01 * distance if locomotion_limit is None else float(locomotion_limit)
+    declared = walking.declaration.limits or {}
+    pick = lambda given, key: float(given) if given is not None else (float(declared[key]) if key in declared else None)
+    mass_limit, cog_rise_limit, stroke_limit = pick(mass_limit, "mass_fraction"), pick(cog_rise_limit, "cog_rise"), pick(stroke_limit, "stroke")
     return Constraints(
         m_a, m_tot, m_a / m_tot, mass_limit, float(cog[1]), float(after), cog_rise_limit,
         comparison.stroke_max, stroke_limit, comparison.locomotion_change, loco_limit,

@@ -157,7 +157,7 @@ class AbsorberStudy:
             "absorber_zeta": a.zeta,
             "constraints": {
                 "mass_ok": c.mass_ok, "cog_height_before_cm": 100 * c.cog_height_before, "cog_height_after_cm": 100 * c.cog_height_after,
-                "cog_ok": c.cog_ok, "stroke_ok": c.stroke_ok, "stroke_limit_mm": 1e3 * c.stroke_limit,
+                "cog_ok": c.cog_ok, "stroke_ok": c.stroke_ok, "stroke_limit_mm": None if c.stroke_limit is None else 1e3 * c.stroke_limit,
                 "locomotion_change_mm": 1e3 * c.locomotion_change, "locomotion_limit_mm": 1e3 * c.locomotion_limit,
                 "locomotion_ok": c.locomotion_ok,
             },
@@ -203,6 +203,7 @@ class AbsorberStudy:
         c = self.constraints
         ref = self.reference
         ok = lambda b: "met" if b else "NOT met"
+        judged = lambda limit, text, b: "no limit declared" if limit is None else f"{text}: {ok(b)}"
         both = lambda *v: all(x is not None for x in v)
         tgt = s["target_mode"]
         # a ζ that the contact damping was solved for is true by construction: say so
@@ -242,7 +243,7 @@ class AbsorberStudy:
             ("model head mode", f"{tgt['f_hz']:.3f} Hz, ζ {100 * tgt['zeta']:.2f} %", "; ".join(head)),
             ("effective mass at the head (z)", f"{tgt['modal_mass']:.3f} kg", ""),
             ("objective band", f"{s['band_hz'][0]:.3f}–{s['band_hz'][1]:.3f} Hz", ""),
-            ("m_a", f"{s['m_a']:.4f} kg ({100 * s['mass_fraction']:.2f} %)", f"≤ {100 * c.mass_limit:g} %: {ok(c.mass_ok)}"),
+            ("m_a", f"{s['m_a']:.4f} kg ({100 * s['mass_fraction']:.2f} %)", judged(c.mass_limit, f"≤ {100 * (c.mass_limit or 0):g} %", c.mass_ok)),
             ("μ = m_a / m_eff", f"{s['den_hartog']['mu']:.4f}", ""),
             ("Den Hartog k_a, c_a", f"{s['den_hartog']['k_a']:.3f} N/m, {s['den_hartog']['c_a']:.4f} N·s/m", ""),
             ("optimised k_a", f"{s['k_a']:.3f} N/m", ""),
@@ -254,8 +255,8 @@ class AbsorberStudy:
              "" if rms_goal is None else f"≥ {100 * rms_goal:g} %: {ok(s['rms_reduction'] >= rms_goal)}"),
             ("head RMS of the rigid-body motion alone", f"{s['rms_rigid_body']:.4f} m/s²", "what no absorber removes"),
             ("head RMS of the oscillatory part (head − rigid-body part)", f"{s['rms_vibration_before']:.4f} → {s['rms_vibration_after']:.4f} m/s² ({-100 * (1 - s['rms_vibration_after'] / s['rms_vibration_before']):.1f} %)", "not the target's measure"),
-            ("absorber stroke", f"{s['stroke_mm']:.2f} mm", f"≤ {1e3 * c.stroke_limit:g} mm: {ok(c.stroke_ok)}"),
-            ("centre of gravity", f"{100 * c.cog_height_before:.2f} → {100 * c.cog_height_after:.2f} cm (+{s['cog_rise_cm']:.2f} cm)", f"rise ≤ {100 * c.cog_rise_limit:g} cm: {ok(c.cog_ok)}"),
+            ("absorber stroke", f"{s['stroke_mm']:.2f} mm", judged(c.stroke_limit, f"≤ {1e3 * (c.stroke_limit or 0):g} mm", c.stroke_ok)),
+            ("centre of gravity", f"{100 * c.cog_height_before:.2f} → {100 * c.cog_height_after:.2f} cm (+{s['cog_rise_cm']:.2f} cm)", judged(c.cog_rise_limit, f"rise ≤ {100 * (c.cog_rise_limit or 0):g} cm", c.cog_ok)),
             ("locomotion change (max |Δ wheel z|)", f"{1e3 * c.locomotion_change:.3f} mm", f"≤ {1e3 * c.locomotion_limit:g} mm: {ok(c.locomotion_ok)}"),
             ("springs", self.springs.describe(), ""),
         ]

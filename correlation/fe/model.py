@@ -117,6 +117,10 @@ class AbsorberDeclaration:
         }``: a damping table as ``modalcorr fit-rayleigh`` reads it, its path resolved against
         the model file, ``"none"``/``"relative"`` weights, the mode numbers left out;
         :func:`correlation.absorber.statespace.declared_rayleigh`), None: none declared.
+    limits
+        What a modification may do (``limits = { mass_fraction, cog_rise, stroke }``: the added
+        mass over the reference mass, the centre of gravity's rise in m, the absorber's stroke in
+        m; :func:`correlation.absorber.design.check_constraints`); a limit not given is not judged.
     """
 
     configuration: str
@@ -130,6 +134,7 @@ class AbsorberDeclaration:
     mission: Mapping[str, Any] | None = None
     reference: Mapping[str, Any] | None = None
     damping: Mapping[str, Any] | None = None
+    limits: Mapping[str, float] | None = None
 
     @property
     def excitation_points(self) -> tuple[str, ...]:
@@ -313,7 +318,7 @@ def _parameters(raw: Mapping[str, Any], overrides: Mapping[str, float], path: Pa
     return params
 
 
-_ABSORBER_KEYS = {"configuration", "target", "excitation", "contact_region", "reference_mass", "mission", "reference", "damping"}
+_ABSORBER_KEYS = {"configuration", "target", "excitation", "contact_region", "reference_mass", "mission", "reference", "damping", "limits"}
 _MISSION_TIMES = ("slot", "delay", "ramp", "hold")
 
 
@@ -401,6 +406,15 @@ def _absorber(raw: Mapping[str, Any], params: Mapping[str, float], ctx: _Context
                 mission[key] = value
         mission = MappingProxyType(mission)
     damping = _absorber_damping(subtable("damping", {"table", "weights", "exclude", "beta"}), params, ctx) if "damping" in table else None
+    limits = None
+    if "limits" in table:
+        raw_limits = subtable("limits", {"mass_fraction", "cog_rise", "stroke"})
+        limits = {}
+        for key, value in raw_limits.items():
+            limits[key] = evaluate(value, params, file=ctx.file, record=f"{rec}.limits", field=key)
+            if not limits[key] > 0:
+                raise ctx.error(f"{key} must be > 0; got {limits[key]}", record=f"{rec}.limits", field=key)
+        limits = MappingProxyType(limits)
     cited = table.get("reference")
     if cited is not None and not isinstance(cited, dict):
         raise ctx.error(f"reference must be a table; got {cited!r}", record=rec, field="reference")
@@ -416,6 +430,7 @@ def _absorber(raw: Mapping[str, Any], params: Mapping[str, float], ctx: _Context
         mission,
         None if cited is None else MappingProxyType(cited),
         damping,
+        limits,
     )
 
 

@@ -133,7 +133,10 @@ def test_a_model_that_cites_no_reference_shows_no_rollo_number(toy_study, tmp_pa
         assert rollo not in text, rollo
     # the study's own constraints are judged for every model; the head-mode row says what its ζ is
     verdicts = {r[0]: r[2] for r in rows}
-    assert verdicts["m_a"] == "≤ 1 %: met" and verdicts["absorber stroke"].startswith("≤ 3 mm: ")
+    # the toy declares no limits: mass, stroke and centre of gravity are not judged (no Rollo 1 %, 3 mm, 3 cm)
+    assert verdicts["m_a"] == verdicts["absorber stroke"] == verdicts["centre of gravity"] == "no limit declared"
+    assert verdicts["locomotion change (max |Δ wheel z|)"].startswith("≤ 3 mm: ")  # 1 % of the toy's 30 cm walk
+    assert summary["constraints"]["mass_ok"] is None and summary["constraints"]["stroke_limit_mm"] is None
     assert verdicts["model head mode"] == "ζ 8 %: calibrated (the contacts' damping is solved for ζ 8.0 %)"
     # the band is DEFAULT_BAND_RATIO × the toy's target mode
     f = toy_study.design.study.target.frequency

@@ -58,7 +58,9 @@ def test_design_lowers_the_summed_inertance_peak_and_splits_the_head_mode(rollo_
 def test_absorber_leaves_the_locomotion_and_the_rigid_motion_alone(rollo_study, rollo_design):
     cmp = walk(rollo_study, rollo_design.absorber)
     c = check_constraints(rollo_design, cmp)
-    assert c.mass_ok and c.cog_ok
+    # rollo.toml's [absorber] limits: the paper's 1 % of the mass, 3 cm of rise, 3 mm of stroke
+    assert (c.mass_limit, c.cog_rise_limit, c.stroke_limit) == (0.01, 0.03, 0.003)
+    assert c.mass_ok and c.cog_ok and c.stroke_ok is True
     # both walks reach the targets: the absorber is internal, so the final positions agree
     for w, diff in cmp.wheel_difference().items():
         assert abs(diff[-1]) < 1e-3
