@@ -13,7 +13,7 @@ __all__ = ["register", "run"]
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "spires",
-        help="best number of inactive spires per spring end against a spring test (Table A1 by default)",
+        help="best number of inactive spires per spring end against a spring test (default: the one the model file declares)",
         description=(
             "Try 0…MAX locked spires at the base and at the top end of the spring-test model (every combination), "
             "pair its modes with the spring test by description and report the candidate with the smallest sum of "
@@ -21,10 +21,11 @@ def register(subparsers: Any) -> None:
         ),
     )
     p.add_argument("springtest", nargs="?", metavar="SPRINGTEST.csv", default=None,
-                   help="spring-test frequencies: columns description, frequency_hz (or Table A1's exp_low_hz, exp_high_hz); default Table A1, Exp.")
+                   help="spring-test frequencies: columns description, frequency_hz (or Table A1's exp_low_hz, exp_high_hz); default the model file's [spires] test")
     p.add_argument("--model", metavar="FILE", default=None, help="model file whose [model] table names its spring-test configuration (spring_test; default the shipped Rollo model)")
-    p.add_argument("--spring", choices=("compact", "robot"), default="compact",
-                   help="compact: the spring fitted to Table A1 (default); robot: the model file's own module spring")
+    p.add_argument("--spring", choices=("declared", "own", "compact", "robot"), default="declared",
+                   help="declared: the model file's [spires] overrides of the spring-test configuration, none declared: its own spring (default); "
+                        "own: the model file's own spring (compact, robot: earlier names of the two)")
     p.add_argument("--max", type=float, default=4, dest="max_inactive", metavar="N", help="largest number of locked spires per end tried (default 4)")
     p.add_argument("--step", type=float, default=1.0, help="step between candidates, spires (default 1)")
     p.add_argument("--range-rule", choices=("planes", "interval"), default="planes",

@@ -604,7 +604,7 @@ def diagnose_folder(
 ) -> Diagnosis:
     """The whole chain from a test folder: H1 FRFs (:func:`.testdata.read_test_folder`), then
     :func:`diagnose_test` against the nominal model (``model``, or loaded from ``model_path``,
-    default the shipped model, in the setup's configuration).
+    default the shipped model, in the setup's configuration, else the model file's default).
 
     Only the folder's files and the model are read.
     """
@@ -616,7 +616,7 @@ def diagnose_folder(
     tf = read_test_folder(folder, sensor_mass=sensor_mass)
     t_read = time.perf_counter() - t0
     if model is None:
-        model = load_model(model_path, config=str(tf.setup.get("config", "free")))
+        model = load_model(model_path, config=None if tf.setup.get("config") is None else str(tf.setup["config"]))
     d = diagnose_test(tf, model=model, band_hz=band_hz, max_order=max_order, mlmm_iterations=mlmm_iterations, noise=noise,
                       settings=settings, cache=cache, progress=progress, scheduler=scheduler, workers=workers)
     timings = {"read_frf_s": t_read, **dict(d.timings)}

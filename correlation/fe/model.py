@@ -43,6 +43,7 @@ __all__ = [
     "load_model",
     "read_absorber_declaration",
     "read_overrides",
+    "declared_file",
     "default_model_path",
     "declared_configuration",
 ]
@@ -520,6 +521,33 @@ def read_overrides(path: str | Path) -> dict[str, float]:
             raise ModelError(f"override must be a number; got {v!r}", file=str(p), record="overrides", field=k)
         out[k] = float(v)
     return out
+
+
+def declared_file(path: str | Path | None, table: str, key: str) -> Path | None:
+    """The file a model file names in ``[table] key`` (relative to the model file), or None when it
+    names none (or ``path`` is not a readable model file: a model built in code has none).
+
+    Raises
+    ------
+    ModelError
+        Naming the file, the table and the key: the table is not a table, the value is not a
+        non-empty string, or the file it names does not exist.
+    """
+    p = Path(path) if path is not None else default_model_path()
+    if p.suffix.lower() not in (".toml", ".json") or not p.is_file():
+        return None
+    entry = _read(p).get(table, {})
+    if not isinstance(entry, dict):
+        raise ModelError(f"[{table}] must be a table", file=str(p), record=table)
+    name = entry.get(key)
+    if name is None:
+        return None
+    if not isinstance(name, str) or not name:
+        raise ModelError(f"{key} must name a file (relative to the model file); got {name!r}", file=str(p), record=table, field=key)
+    target = (p.parent / name).resolve()
+    if not target.is_file():
+        raise ModelError(f"the declared file {target} does not exist", file=str(p), record=table, field=key)
+    return target
 
 
 #: The keys of ``[model]`` that name a configuration: ``configuration``, the one a model is loaded

@@ -10,13 +10,13 @@ Without one, :func:`default_update_setup` makes one stiffness scale per structur
 one mass scale per region but the heaviest: scaling every stiffness and every mass by the same
 factor leaves every frequency and shape unchanged, so one mass is held as the reference (with a
 single region, stiffness alone). The suspension (the region of the configuration's lumped
-springs, e.g. soft bands) is left out; bounds are those of the shipped Rollo file (stiffness
-0.3–3, mass 0.5–2).
+springs, e.g. soft bands) is left out. The bounds are generic scale bounds, the same for every
+model (:data:`STIFFNESS_BOUNDS` ×0.3–3, :data:`MASS_BOUNDS` ×0.5–2: a region's stiffness known to
+within a factor of 3, its mass to within 2); they are numbers of this module, no file is read.
 """
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -26,32 +26,16 @@ from .parameters import DampingSettings, Parameter, SpiresSettings, UpdateSettin
 
 __all__ = ["declared_parameter_file", "default_update_setup", "update_setup_for", "STIFFNESS_BOUNDS", "MASS_BOUNDS"]
 
-#: Bounds of the generated scale parameters (those of data/updating/rollo.toml).
+#: Generic bounds of the generated scale parameters (factors on the model's values, any model).
 STIFFNESS_BOUNDS = (0.3, 3.0)
 MASS_BOUNDS = (0.5, 2.0)
 
 
 def declared_parameter_file(model: Any) -> Path | None:
     """The parameter file the model file declares in ``[updating] parameters``, or None."""
-    path = Path(model.file)
-    if path.suffix.lower() != ".toml" or not path.is_file():
-        return None
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as err:
-        raise ModelError(f"not a valid TOML file: {err}", file=str(path)) from err
-    table = raw.get("updating", {})
-    if not isinstance(table, dict):
-        raise ModelError("[updating] must be a table", file=str(path), record="updating")
-    name = table.get("parameters")
-    if name is None:
-        return None
-    if not isinstance(name, str) or not name:
-        raise ModelError(f"parameters must name a parameter file; got {name!r}", file=str(path), record="updating", field="parameters")
-    target = (path.parent / name).resolve()
-    if not target.is_file():
-        raise ModelError(f"the declared parameter file {target} does not exist", file=str(path), record="updating", field="parameters")
-    return target
+    from correlation.fe.model import declared_file
+
+    return declared_file(model.file, "updating", "parameters") if model.file else None
 
 
 def default_update_setup(model: Any) -> UpdateSetup:

@@ -25,8 +25,9 @@ Settings in ``[update]``: ``config``, ``modes`` (FE modes solved), ``band_hz``, 
 ``frequency_weight``, ``frequency_window`` (pairing; the window in percent, 0 for none), ``shape_weight`` (weight of the ``1 − MACX`` residuals),
 ``regularisation``, ``max_iterations``, ``tolerance``, ``weighting`` (``"uniform"`` or ``"std"``:
 frequency residuals divided by the test's relative frequency standard deviation).
-``[spires]``: ``search`` (bool), ``test`` (CSV, default Table A1), ``spring`` (``"compact"`` or
-``"robot"``), ``max_inactive``, ``range_rule``, ``springs`` (robot springs the result is applied
+``[spires]``: ``search`` (bool), ``test`` (CSV, default the model file's ``[spires] test``; none
+declared: the search is skipped, saying so), ``spring`` (``"declared"``: the model file's
+``[spires] overrides``, or ``"own"``; ``"compact"``/``"robot"`` the earlier names), ``max_inactive``, ``range_rule``, ``springs`` (the model's springs the result is applied
 to; default all). ``[damping]``: ``fit`` (bool), ``weights``, ``exclude`` (test mode numbers).
 """
 
@@ -145,13 +146,17 @@ class UpdateSettings:
             raise InputError(f"weighting must be 'uniform' or 'std'; got {self.weighting!r}", field="weighting")
 
 
+#: ``[spires] spring``: the model file's declared overrides, or its own spring (and their earlier names).
+SPRING_CHOICES = ("declared", "own", "compact", "robot")  # also the choices of `modalcorr spires --spring`
+
+
 @dataclass(frozen=True)
 class SpiresSettings:
     """The inactive-spires search run before the continuous update."""
 
     search: bool = False
     test: str | None = None
-    spring: str = "compact"
+    spring: str = "declared"
     max_inactive: float = 4
     range_rule: str = "planes"
     springs: tuple[str, ...] | None = None
@@ -365,15 +370,15 @@ def load_update_setup(path: str | Path, model: Any = None) -> UpdateSetup:
     test = sp_raw.get("test")
     if test is not None:
         test = str((p.parent / test) if not Path(test).is_absolute() else test)
-    if sp_raw.get("spring", "compact") not in ("compact", "robot"):
-        raise ModelError(f"spring must be 'compact' or 'robot'; got {sp_raw.get('spring')!r}", file=file, record="spires", field="spring")
+    if sp_raw.get("spring", "declared") not in SPRING_CHOICES:
+        raise ModelError(f"spring must be one of {', '.join(SPRING_CHOICES)}; got {sp_raw.get('spring')!r}", file=file, record="spires", field="spring")
     springs = sp_raw.get("springs")
     if springs is not None and model is not None:
         for s in springs:
             if s not in model.springs:
                 raise ModelError(f"no spring {s!r} in the model; known: {', '.join(model.springs)}", file=file, record="spires", field="springs")
     spires = SpiresSettings(
-        bool(sp_raw.get("search", False)), test, str(sp_raw.get("spring", "compact")),
+        bool(sp_raw.get("search", False)), test, str(sp_raw.get("spring", "declared")),
         float(sp_raw.get("max_inactive", 4)), str(sp_raw.get("range_rule", "planes")), None if springs is None else tuple(springs),
     )
     dm = _table(raw, "damping", file)

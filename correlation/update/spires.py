@@ -15,10 +15,19 @@ paired with the model's lower mode of that description and the upper with the up
 columns of Table A1 list them; ``"interval"`` takes the range as an interval that any model value
 inside matches exactly (zero residual), and a value outside is compared with the nearer end.
 
-Which spring. The spring-test configuration of the shipped Rollo model (the one its ``[model]``
-table names under ``spring_test``) clamps the robot's own module spring, which cannot reach
-Table A1 (docs/model.md: its axial mode is at 16 Hz against 95 Hz). The search therefore runs by default on the compact spring fitted to Table A1's Num.
-column (``data/models/spring_test_a1.toml``), see docs/updating.md for what it finds on each.
+Which spring, against what. The model file declares its spring test (paths relative to the model
+file)::
+
+    [spires]
+    test = "../tables/table_a1.csv"       # the measured spring test (read_spring_test)
+    overrides = "spring_test_a1.toml"     # [overrides] of the spring-test configuration's parameters
+
+``overrides="declared"`` (default) runs the search on the spring-test configuration with the
+declared overrides, or on the model's own spring when the file declares none; ``"own"`` always on
+the model's own spring. A model that declares no test needs one given (``target``). Rollo's file
+declares Table A1 and the compact spring fitted to it: its module spring cannot reach Table A1
+(docs/model.md: its axial mode is at 16 Hz against 95 Hz); docs/updating.md gives what the search
+finds on each.
 """
 
 from __future__ import annotations
@@ -32,14 +41,14 @@ from typing import Any, Literal, Mapping, Sequence
 import numpy as np
 
 from ema.errors import InputError
-from ema.resources import data_path
 
 __all__ = [
     "SpringTest",
     "SpiresCandidate",
     "SpiresSearch",
     "read_spring_test",
-    "compact_spring_overrides",
+    "declared_spring_test",
+    "declared_spring_overrides",
     "with_inactive_spires_per_end",
     "evaluate_spires",
     "search_inactive_spires",
@@ -90,8 +99,8 @@ class SpringTest:
         return {d: np.sort(np.array(v)) for d, v in out.items()}
 
 
-def read_spring_test(path: str | Path | None = None) -> SpringTest:
-    """Read a spring-test table (default: Table A1's *Exp.* column, ``data/tables/table_a1.csv``).
+def read_spring_test(path: str | Path) -> SpringTest:
+    """Read a spring-test table (e.g. the one a model file declares, :func:`declared_spring_test`).
 
     Two layouts, detected from the header (lines starting with ``#`` are comments):
 
@@ -106,7 +115,7 @@ def read_spring_test(path: str | Path | None = None) -> SpringTest:
         Naming the file, the line and the column: a missing column, an empty or non-numeric cell,
         a frequency that is not > 0, low above high.
     """
-    p = Path(path) if path is not None else data_path("tables", "table_a1.csv")
+    p = Path(path)
     where = str(p)
     try:
         text = p.read_text(encoding="utf-8")
@@ -163,12 +172,22 @@ def read_spring_test(path: str | Path | None = None) -> SpringTest:
     return SpringTest(tuple(descriptions), np.array(values), tuple(lines), where)
 
 
-def compact_spring_overrides() -> dict[str, float]:
-    """The compact-spring overrides of the `spring-test` configuration (``data/models/spring_test_a1.toml``,
-    read by the model loader's :func:`~correlation.fe.model.read_overrides`)."""
-    from correlation.fe.model import read_overrides
+def declared_spring_test(model_path: str | Path | None = None) -> Path | None:
+    """The spring-test table the model file declares in ``[spires] test`` (default model: the
+    shipped one), or None."""
+    from correlation.fe.model import declared_file
 
-    return read_overrides(data_path("models", "spring_test_a1.toml"))
+    return declared_file(model_path, "spires", "test")
+
+
+def declared_spring_overrides(model_path: str | Path | None = None) -> dict[str, float]:
+    """The overrides of the spring-test configuration the model file declares in ``[spires]
+    overrides`` (a file with an ``[overrides]`` table, :func:`~correlation.fe.model.read_overrides`),
+    empty when it declares none (the model's own spring)."""
+    from correlation.fe.model import declared_file, read_overrides
+
+    path = declared_file(model_path, "spires", "overrides")
+    return {} if path is None else read_overrides(path)
 
 
 def _locked_steps(n: float, e: int, *, spring: str, end: str) -> int:
@@ -395,7 +414,7 @@ def search_inactive_spires(
     target: SpringTest | str | Path | None = None,
     *,
     model_path: str | Path | None = None,
-    overrides: Mapping[str, float] | Literal["compact", "robot"] = "compact",
+    overrides: Mapping[str, float] | Literal["declared", "own", "compact", "robot"] = "declared",
     spring: str | None = None,
     max_inactive: float = 4,
     step: float = 1.0,
@@ -408,14 +427,15 @@ def search_inactive_spires(
     ----------
     target
         The measured spring test, or the path of its CSV table (see :func:`read_spring_test`);
-        default Table A1's *Exp.* column.
+        default the table the model file declares (``[spires] test``).
     model_path
         Model file whose ``[model]`` table names its spring-test configuration (``spring_test``);
         default the shipped Rollo model.
     overrides
-        ``"compact"`` (default): the compact spring fitted to Table A1
-        (:func:`compact_spring_overrides`); ``"robot"``: the model file's own module spring; or a
-        mapping of parameter overrides.
+        ``"declared"`` (default): the overrides the model file declares (``[spires] overrides``,
+        :func:`declared_spring_overrides`; none: the model's own spring); ``"own"``: the model's
+        own spring; or a mapping of parameter overrides. ``"compact"`` and ``"robot"`` are the
+        earlier names of ``"declared"`` and ``"own"``.
     spring
         The spring searched (default: the configuration's only spring).
     max_inactive, step
@@ -431,24 +451,30 @@ def search_inactive_spires(
     SpiresSearch
         Every candidate's residuals and the best one (``.n_inactive``).
     """
-    from correlation.fe.model import declared_configuration, load_model
+    from correlation.fe.model import declared_configuration, default_model_path, load_model
 
     if range_rule not in RANGE_RULES:
         raise InputError(f"range_rule must be one of {RANGE_RULES}; got {range_rule!r}", field="range_rule")
+    config = declared_configuration(model_path, "spring_test")
+    if target is None:
+        target = declared_spring_test(model_path)
+        if target is None:
+            raise InputError("no spring test given and the model file declares none ([spires] test = \"<table.csv>\")",
+                             file=str(model_path or default_model_path()), record="spires", field="test")
     if not isinstance(target, SpringTest):
         target = read_spring_test(target)
     if isinstance(overrides, str):
-        if overrides == "compact":
-            ov = compact_spring_overrides()
-        elif overrides == "robot":
+        if overrides in ("declared", "compact"):
+            ov = declared_spring_overrides(model_path)
+        elif overrides in ("own", "robot"):
             ov = {}
         else:
-            raise InputError(f"overrides must be 'compact', 'robot' or a mapping; got {overrides!r}", field="overrides")
+            raise InputError(f"overrides must be 'declared', 'own' or a mapping; got {overrides!r}", field="overrides")
     else:
         ov = {k: float(v) for k, v in overrides.items()}
     if not (math.isfinite(step) and step > 0) or not (math.isfinite(max_inactive) and max_inactive >= 0):
         raise InputError(f"need step > 0 and max_inactive >= 0; got step {step}, max_inactive {max_inactive}", field="step")
-    model = load_model(model_path, config=declared_configuration(model_path, "spring_test"), overrides=ov)
+    model = load_model(model_path, config=config, overrides=ov)
     if spring is None:
         if len(model.springs) != 1:
             raise InputError(f"the spring-test configuration {model.config!r} has {len(model.springs)} springs; name one ({', '.join(model.springs)})", file=model.file, field="spring")

@@ -33,7 +33,7 @@ from ..compare.table import correlation_table, storable_frame
 from .parameters import UpdateSetup, UpdateSettings
 from .rayleigh import RayleighFit, fit_rayleigh
 from .sensitivity import UpdateResult, update_parameters
-from .spires import SpiresSearch, search_inactive_spires, with_inactive_spires_per_end
+from .spires import SpiresSearch, declared_spring_test, search_inactive_spires, with_inactive_spires_per_end
 
 __all__ = ["Correlation", "UpdateRun", "correlate", "run_update", "correlation_table"]  # correlation_table: from compare.table
 
@@ -224,7 +224,9 @@ def run_update(
     nominal = load_model(model_path, config=s.config)
     transform: Callable[[Any], Any] = lambda m: m
     spires = None
-    if setup.spires.search:
+    if setup.spires.search and setup.spires.test is None and declared_spring_test(model_path) is None:
+        say("spires: skipped (no spring test in the parameter file's [spires] test, and the model file declares none)")
+    elif setup.spires.search:
         t = time.perf_counter()
         spires = search_inactive_spires(setup.spires.test, model_path=model_path, overrides=setup.spires.spring,  # type: ignore[arg-type]
                                         max_inactive=setup.spires.max_inactive, range_rule=setup.spires.range_rule)  # type: ignore[arg-type]

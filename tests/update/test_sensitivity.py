@@ -13,7 +13,7 @@ from correlation.update.parameters import Parameter, UpdateSettings, load_update
 from correlation.update.parametrised import ParametrisedModel
 from correlation.update.sensitivity import update_parameters
 from ema.mac import macx_gradient
-from correlation.update.spires import compact_spring_overrides
+from correlation.update.spires import declared_spring_overrides as compact_spring_overrides
 from correlation.virtual.campaign import load_campaign
 from correlation.virtual.effects import MassScale, StiffnessScale, apply_effects
 from correlation.compare.mac import macx
