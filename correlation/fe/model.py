@@ -43,6 +43,7 @@ __all__ = [
     "load_model",
     "read_absorber_declaration",
     "read_overrides",
+    "declared_file",
     "default_model_path",
     "declared_configuration",
 ]
@@ -117,6 +118,10 @@ class AbsorberDeclaration:
         }``: a damping table as ``modalcorr fit-rayleigh`` reads it, its path resolved against
         the model file, ``"none"``/``"relative"`` weights, the mode numbers left out;
         :func:`correlation.absorber.statespace.declared_rayleigh`), None: none declared.
+    limits
+        What a modification may do (``limits = { mass_fraction, cog_rise, stroke }``: the added
+        mass over the reference mass, the centre of gravity's rise in m, the absorber's stroke in
+        m; :func:`correlation.absorber.design.check_constraints`); a limit not given is not judged.
     """
 
     configuration: str
@@ -130,6 +135,7 @@ class AbsorberDeclaration:
     mission: Mapping[str, Any] | None = None
     reference: Mapping[str, Any] | None = None
     damping: Mapping[str, Any] | None = None
+    limits: Mapping[str, float] | None = None
 
     @property
     def excitation_points(self) -> tuple[str, ...]:
@@ -313,7 +319,7 @@ def _parameters(raw: Mapping[str, Any], overrides: Mapping[str, float], path: Pa
     return params
 
 
-_ABSORBER_KEYS = {"configuration", "target", "excitation", "contact_region", "reference_mass", "mission", "reference", "damping"}
+_ABSORBER_KEYS = {"configuration", "target", "excitation", "contact_region", "reference_mass", "mission", "reference", "damping", "limits"}
 _MISSION_TIMES = ("slot", "delay", "ramp", "hold")
 
 
@@ -401,6 +407,15 @@ def _absorber(raw: Mapping[str, Any], params: Mapping[str, float], ctx: _Context
                 mission[key] = value
         mission = MappingProxyType(mission)
     damping = _absorber_damping(subtable("damping", {"table", "weights", "exclude", "beta"}), params, ctx) if "damping" in table else None
+    limits = None
+    if "limits" in table:
+        raw_limits = subtable("limits", {"mass_fraction", "cog_rise", "stroke"})
+        limits = {}
+        for key, value in raw_limits.items():
+            limits[key] = evaluate(value, params, file=ctx.file, record=f"{rec}.limits", field=key)
+            if not limits[key] > 0:
+                raise ctx.error(f"{key} must be > 0; got {limits[key]}", record=f"{rec}.limits", field=key)
+        limits = MappingProxyType(limits)
     cited = table.get("reference")
     if cited is not None and not isinstance(cited, dict):
         raise ctx.error(f"reference must be a table; got {cited!r}", record=rec, field="reference")
@@ -416,6 +431,7 @@ def _absorber(raw: Mapping[str, Any], params: Mapping[str, float], ctx: _Context
         mission,
         None if cited is None else MappingProxyType(cited),
         damping,
+        limits,
     )
 
 
@@ -505,6 +521,33 @@ def read_overrides(path: str | Path) -> dict[str, float]:
             raise ModelError(f"override must be a number; got {v!r}", file=str(p), record="overrides", field=k)
         out[k] = float(v)
     return out
+
+
+def declared_file(path: str | Path | None, table: str, key: str) -> Path | None:
+    """The file a model file names in ``[table] key`` (relative to the model file), or None when it
+    names none (or ``path`` is not a readable model file: a model built in code has none).
+
+    Raises
+    ------
+    ModelError
+        Naming the file, the table and the key: the table is not a table, the value is not a
+        non-empty string, or the file it names does not exist.
+    """
+    p = Path(path) if path is not None else default_model_path()
+    if p.suffix.lower() not in (".toml", ".json") or not p.is_file():
+        return None
+    entry = _read(p).get(table, {})
+    if not isinstance(entry, dict):
+        raise ModelError(f"[{table}] must be a table", file=str(p), record=table)
+    name = entry.get(key)
+    if name is None:
+        return None
+    if not isinstance(name, str) or not name:
+        raise ModelError(f"{key} must name a file (relative to the model file); got {name!r}", file=str(p), record=table, field=key)
+    target = (p.parent / name).resolve()
+    if not target.is_file():
+        raise ModelError(f"the declared file {target} does not exist", file=str(p), record=table, field=key)
+    return target
 
 
 #: The keys of ``[model]`` that name a configuration: ``configuration``, the one a model is loaded
