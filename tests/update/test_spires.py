@@ -30,10 +30,15 @@ from correlation.update.spires import (
     with_inactive_spires_per_end,
 )
 from ema.errors import InputError
+from ema.resources import data_path
 
-DATA = Path(__file__).resolve().parent.parent.parent / "data"
-TABLE_A1 = DATA / "tables" / "table_a1.csv"
-COMPACT = DATA / "models" / "spring_test_a1.toml"
+# the files the library reads (in a wheel install under site-packages, not the checkout's data/)
+TABLE_A1 = data_path("tables", "table_a1.csv")
+COMPACT = data_path("models", "spring_test_a1.toml")
+#: Rollo's spring-test files wherever they lie (the shipped copy and the checkout's), for the traps
+ROLLO_SPRING_FILES = {p.resolve() for p in (TABLE_A1, COMPACT)} | {
+    (Path(__file__).resolve().parents[2] / "data" / part).resolve() for part in ("tables/table_a1.csv", "models/spring_test_a1.toml")
+}
 
 
 def compact_spring_overrides() -> dict[str, float]:
@@ -200,7 +205,7 @@ def test_a_model_without_a_declaration_searches_its_own_spring_and_reads_no_roll
     result = search_inactive_spires(target, model_path=path, max_inactive=2)
     assert result.n_inactive == {"base": 1.0, "top": 2.0} and result.best.max_error < 1e-9
     assert dict(result.overrides) == {}
-    assert TABLE_A1 not in opened and COMPACT not in opened and path.resolve() in opened
+    assert not ROLLO_SPRING_FILES & set(opened) and path.resolve() in opened
 
 
 def test_a_model_without_a_declared_test_needs_one_given(tmp_path, capsys, opened):
@@ -211,7 +216,7 @@ def test_a_model_without_a_declared_test_needs_one_given(tmp_path, capsys, opene
     assert main(["spires", "--model", str(path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and str(path) in err[0] and "declares none" in err[0]
-    assert TABLE_A1 not in opened and COMPACT not in opened
+    assert not ROLLO_SPRING_FILES & set(opened)
 
 
 def test_a_declared_file_that_does_not_exist_is_refused_naming_table_and_key(tmp_path):
