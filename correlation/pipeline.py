@@ -26,7 +26,7 @@ import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -670,8 +670,14 @@ def stage_diagnose(ctx: Context) -> str:
     write_stage(ctx.store, "diagnose/summary", summary, parameters=params)
     for name in ("effects", "regions", "modes_before", "modes_after"):
         write_stage(ctx.store, f"diagnose/{name}", tables[name], parameters=params)
+    return diagnosis_line(result)
+
+
+def diagnosis_line(result: Mapping[str, Any]) -> str:
+    """The diagnose stage's one line: the verdict, the final model's effects (those the backward
+    check took out and the candidates alone are not in it), the gap before and after."""
     before, after = result["gap"]["before"], result["gap"]["after"]
-    named = [f"{e['type']} {e['region']} = {e['value']:.3g}" for e in result["effects"] if e.get("role") != "candidate"]
+    named = [f"{e['type']} {e['region']} = {e['value']:.3g}" for e in result["effects"] if e.get("role", "").startswith(("selected", "nearest"))]
     return (f"{result['verdict']}: {'; '.join(named) or 'no effect'}; mean |Δf| {before['mean_abs_df_pct']:.2f} % → "
             f"{after['mean_abs_df_pct']:.2f} %, mean 1 − MACX {before['mean_one_minus_macx']:.3f} → {after['mean_one_minus_macx']:.3f}")
 

@@ -110,3 +110,19 @@ def test_mixed_inputs_and_a_geometry_that_misses_nodes_exit_2(run_dir, tmp_path,
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and str(geometry) in err[0] and "lacks" in err[0] and "node_nums" in err[0]
     assert not (out / "project.h5").exists()  # nothing written: the geometry is checked before the store
+
+
+def test_the_diagnose_line_names_the_final_model_only():
+    # found on the main job: "backward check: mass:right_foot taken out", then the line listed it
+    from correlation.pipeline import diagnosis_line
+
+    gap = {"mean_abs_df_pct": 8.72, "mean_one_minus_macx": 0.192}
+    effects = [
+        {"type": "stiffness", "region": "a", "value": 1.44, "role": "selected"},
+        {"type": "mass", "region": "b", "value": 0.716, "role": "removed by the backward check"},
+        {"type": "joint", "region": "c", "value": 6e4, "role": "candidate"},
+    ]
+    line = diagnosis_line({"verdict": "explained", "effects": effects, "gap": {"before": gap, "after": dict(gap, mean_abs_df_pct=0.16)}})
+    assert line.startswith("explained: stiffness a = 1.44; mean |Δf| 8.72 % → 0.16 %") and "mass" not in line and "joint" not in line
+    nearest = [dict(effects[0], role="nearest (the gap stays unexplained)")]
+    assert diagnosis_line({"verdict": "unexplained", "effects": nearest, "gap": {"before": gap, "after": gap}}).startswith("unexplained: stiffness a = 1.44;")
