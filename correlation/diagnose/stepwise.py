@@ -354,6 +354,13 @@ def backward_check(engine: Engine, obs: Observations, fit: Fit, needed: Mapping[
     return fit, tuple(removed)
 
 
+
+def _screened(engine: Any, obs: Any, current: Any, pool: Sequence[Candidate], modes: Any) -> list[str]:
+    """The pool's names, best first by the larger of a coarse profile's gain (large changes) and
+    the score test (small ones) at the current model: the screen before full fits."""
+    scores = {c.name: max(profile_gain(engine, obs, current, c, modes=modes), score_test(engine, obs, current, c, modes=modes)) for c in pool}
+    return sorted(scores, key=lambda n: -scores[n])
+
 def select_effects(
     engine: Engine,
     obs: Observations,
@@ -385,13 +392,11 @@ def select_effects(
         if step == 0 and 0 < settings.first_screen < len(pool):
             # the first step fits the candidates a coarse profile or the score test finds most
             # promising (a full fit costs ~10 times a coarse profile)
-            scores = {c.name: max(profile_gain(engine, obs, current, c, modes=modes), score_test(engine, obs, current, c, modes=modes)) for c in pool}
-            keep = set(sorted(scores, key=lambda n: -scores[n])[: settings.first_screen])
+            keep = set(_screened(engine, obs, current, pool, modes)[: settings.first_screen])
             pool = [c for c in pool if c.name in keep]
         if step > 0 and settings.screen > 0:
-            scores = {c.name: max(profile_gain(engine, obs, current, c, modes=modes), score_test(engine, obs, current, c, modes=modes)) for c in pool}
             n_keep = max(settings.screen // step, 2)
-            keep = set(sorted(scores, key=lambda n: -scores[n])[:n_keep]) | set(first_rank[:n_keep])
+            keep = set(_screened(engine, obs, current, pool, modes)[:n_keep]) | set(first_rank[:n_keep])
             pool = [c for c in pool if c.name in keep]
         # a tqdm bar over the candidate fits when they run here (Dask has its own dashboard)
         fits = map_tasks(_fit_trial, pool, client=client, progress=client is None, shared={
