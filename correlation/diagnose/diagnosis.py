@@ -36,6 +36,7 @@ from ema.errors import InputError
 
 from .engine import Engine
 from .fit import Fit, fit_effects
+from .identifiable import describe_combination, joint_identifiability
 from .library import Candidate, candidate_library
 from .localize import Localization, frf_errors, localize, mode_table
 from .observations import NoiseModel, Observations, observations_from_model
@@ -75,8 +76,9 @@ def overlap_counts(obs: Any, pred: Any, pairs: Mapping[int, int]) -> np.ndarray:
 #: A lone test mode whose shape lies this much (squared projection) in the span of the model's
 #: modes near it is a mixture of close model modes (an identification artefact), not a subsystem.
 MIXTURE_MAC = 0.8
-#: ... and one whose shape lies less than this many of its own standard deviations from that span
-#: is identified too loosely to be called a subsystem (3σ).
+#: ... and one whose shape lies less than this many standard deviations from that span is no
+#: evidence of a subsystem (3σ), the standard deviation being the identified shape's combined in
+#: quadrature with the model's own shape error in that cluster (:func:`cluster_shape_error`).
 SUBSYSTEM_Z = 3.0
 
 
@@ -90,12 +92,33 @@ def span_share(u: np.ndarray, V: np.ndarray) -> float:
     return float(np.real(np.vdot(pu, pu)) / max(float(np.real(np.vdot(u, u))), 1e-300))
 
 
-def lone_modes(engine: Engine, obs: Observations, lone: Sequence[int], candidates: Sequence[Candidate], pred: Any) -> list[dict]:
+def cluster_shape_error(obs: Observations, pred: Any, pairs: Mapping[int, int], close: np.ndarray) -> float:
+    """The model's own shape error in a cluster of close modes: the mean over the test modes
+    paired to a mode of ``close`` of ``1 − MAC`` with their partner, less what their own
+    identification uncertainty explains (``σ_s²``), ≥ 0. In a dense cluster a small error of the
+    model (or the gap itself) rotates the close modes' shapes among each other: a lone test
+    mode there is off the model's span by as much as its paired neighbours are off their
+    partners, with no subsystem at all."""
+    members = set(int(j) for j in close)
+    excess = []
+    for i, j in pairs.items():
+        if int(j) not in members:
+            continue
+        u, v = obs.shapes[:, i], pred.shapes[:, j]
+        mac = abs(np.vdot(u, v)) ** 2 / max(float(np.real(np.vdot(u, u) * np.vdot(v, v))), 1e-300)
+        excess.append(max(1.0 - mac - float(obs.shape_sigma[i]) ** 2, 0.0))
+    return float(np.mean(excess)) if excess else 0.0
+
+
+def lone_modes(engine: Engine, obs: Observations, lone: Sequence[int], candidates: Sequence[Candidate], pred: Any,
+               pairs: Mapping[int, int] | None = None) -> list[dict]:
     """Each test mode without a model counterpart: whether it is a mixture of the model's close
-    modes (its shape in their span, :data:`MIXTURE_MAC`; an identification artefact) and, if not,
-    where it moves most — the test DOF of its largest shape component, the named point nearest
-    to it and the part (level ``region``) holding that node: the place of an unmodelled
-    subsystem (a resonator, a loose part)."""
+    modes (its shape in their span, :data:`MIXTURE_MAC`; an identification artefact), how far
+    its shape is from that span in standard deviations (``z_shape``: the identified shape's σ
+    and the model's own shape error in the cluster, :func:`cluster_shape_error`, from the test
+    modes ``pairs`` holds there) and where it moves most — the test DOF of its largest shape
+    component, the named point nearest to it and the part (level ``region``) holding that node:
+    the place of an unmodelled subsystem (a resonator, a loose part)."""
     model = engine.prepared
     s = model.structure
     fe_nodes = engine.mapping_test.fe_nodes
@@ -116,11 +139,14 @@ def lone_modes(engine: Engine, obs: Observations, lone: Sequence[int], candidate
         f = obs.frequency[i]
         close = np.flatnonzero(np.abs(pred.frequency - f) <= LONE_DF * 0.3 * f)
         mix = span_share(obs.shapes[:, i], pred.shapes[:, close])
-        # the shape's distance from every combination of the close model modes, in standard
-        # deviations of the identified shape (√(1 − MAC) is what its σ measures)
-        z = math.sqrt(max(1.0 - mix, 0.0)) / float(obs.shape_sigma[i])
+        # the shape's distance from every combination of the close model modes (√(1 − MAC) is
+        # what a shape σ measures), in standard deviations of the identified shape combined
+        # with the model's own shape error in the cluster
+        err = cluster_shape_error(obs, pred, pairs or {}, close)
+        z = math.sqrt(max(1.0 - mix, 0.0)) / math.sqrt(float(obs.shape_sigma[i]) ** 2 + err)
         out.append({"frequency_hz": float(f), "damping_ratio": float(obs.damping[i]), "dof": str(obs.dofs[k]), "point": point,
-                    "region": region, "mixture_mac": mix, "mixture_of_hz": [float(x) for x in pred.frequency[close]], "z_shape": z, "fit": None})
+                    "region": region, "mixture_mac": mix, "mixture_of_hz": [float(x) for x in pred.frequency[close]], "z_shape": z,
+                    "cluster_shape_error": err, "fit": None})
     return out
 
 
@@ -169,7 +195,22 @@ def _effect_row(fit: Fit, k: int, gain: float, base: Fit, step: int, selected: b
         "level": c.level,
         "description": c.description,
         "meaning": c.describe(v),
+        "identifiable": True,
+        "indistinguishable_from": [],
     }
+
+
+def _alternatives(step: Any) -> list[dict[str, Any]]:
+    """The step's look-alikes of its chosen effect: the candidates whose fit, in its place, has a
+    log evidence within the margin and predicts the identified modes within ``distinct`` (mean
+    squared standard deviations per mode) of the chosen one's — the test cannot tell them apart."""
+    out = []
+    for idx, dlogz, dist in step.indistinguishable:
+        fit = step.trials[idx]
+        c, v = fit.effects[-1]
+        out.append({"name": c.name, "type": c.type, "region": c.target, "level": c.level, "value": float(v), "unit": c.unit,
+                    "meaning": c.describe(v), "delta_log_evidence": float(dlogz), "distance_sigma": float(math.sqrt(max(dist, 0.0)))})
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -208,6 +249,7 @@ class Diagnosis:
     identification: Mapping[str, Any] = field(default_factory=dict)
     aliases: tuple[dict, ...] = ()
     subsystems: tuple[dict, ...] = ()
+    engine: Any = field(default=None, repr=False)
 
     @property
     def selected(self) -> tuple[tuple[Candidate, float], ...]:
@@ -222,6 +264,7 @@ class Diagnosis:
         sel = self.selection
         rows: list[dict[str, Any]] = []
         final_names = [c.name for c, _ in sel.final.effects]
+        joint = {n for g in self.not_identifiable() for n in g["effects"]}
         explained = self.verdict == "explained"
         removed = {name: cost for name, cost, _ in sel.removed}
         for s_i, step in enumerate(sel.steps):
@@ -235,7 +278,8 @@ class Diagnosis:
                 k = final_names.index(name)
                 c, v = sel.final.effects[k]
                 row.update(value=float(v), uncertainty=float(sel.final.std[k]), interval_90=[float(x) for x in sel.final.interval[k]],
-                           size=float(c.size(v)), meaning=c.describe(v))
+                           size=float(c.size(v)), meaning=c.describe(v), identifiable=name not in joint,
+                           indistinguishable_from=_alternatives(step))
             else:
                 row = _effect_row(fit, len(fit.effects) - 1, step.gain, step.base, s_i + 1, False,
                                   f"removed by the backward check (its removal cost {removed.get(name, float('nan')):.1f})")
@@ -251,6 +295,12 @@ class Diagnosis:
                 rows.append(_effect_row(fit, 0, gain, first.base, 1, False, "candidate"))
         return rows
 
+    def not_identifiable(self) -> list[dict[str, Any]]:
+        """The final model's effects that the data fix only in combination
+        (:func:`~correlation.diagnose.identifiable.joint_identifiability`), each group with the
+        combination that is identified, its value and 90 % interval."""
+        return joint_identifiability(self.selection.final)
+
     def test_faults(self) -> list[dict[str, Any]]:
         """The final model's effects that are faults of the test chain: "the test, not the model"."""
         return [r for r in self.effects() if r["level"] == "test" and r["role"] != "candidate" and not r["role"].startswith("removed")]
@@ -264,6 +314,7 @@ class Diagnosis:
             "effects": self.effects(),
             "test_faults": self.test_faults(),
             "subsystems": [dict(s) for s in self.subsystems],
+            "not_identifiable": self.not_identifiable(),
             "gap": _jsonable(dict(self.gap)),
             "indistinguishable": list(self.indistinguishable),
             "aliases": list(self.aliases),
@@ -320,8 +371,18 @@ class Diagnosis:
         if final:
             lines += ["", "Effects in the final model (fitted together):", _table(
                 ["step", "level", "effect", "value", "90 % interval", "evidence gain"],
-                [[str(e["step"]), e["level"], e["meaning"], f"{e['value']:.4g} {e['unit']}".strip(), f"{e['interval_90'][0]:.4g} – {e['interval_90'][1]:.4g}",
+                [[str(e["step"]), e["level"], e["meaning"], f"{e['value']:.4g} {e['unit']}".strip(),
+                  f"{e['interval_90'][0]:.4g} – {e['interval_90'][1]:.4g}" if e["identifiable"] else "not identifiable separately",
                   f"{e['score']:.1f}"] for e in final])]
+            for grp in self.not_identifiable():
+                lo, hi = grp["interval_90"]
+                lines.append(f"Not identifiable separately: {' and '.join(grp['effects'])} change the measured modes alike; what the test fixes "
+                             f"is their combination {describe_combination(grp)} = {grp['value']:.4g} (90 %: {lo:.4g} – {hi:.4g}).")
+            for e in final:
+                for alt in e["indistinguishable_from"]:
+                    lines.append(f"Cannot be told apart: {e['meaning']} and, in its place, {alt['meaning']} predict the measured modes within "
+                                 f"{alt['distance_sigma']:.2f} standard deviations of each other (evidence {alt['delta_log_evidence']:.1f} lower): "
+                                 "the test cannot say which of the two it is.")
         if faults:
             lines += ["", "The test, not the model: " + "; ".join(e["meaning"] for e in faults) + "."]
         for e in eff:
@@ -338,9 +399,11 @@ class Diagnosis:
             if u.get("sensors"):
                 lines += ["  Each sensor's median participation ratio test/model (a calibration error is one ratio in every mode):", _table(
                     ["sensor", "modes", "ratio"], [[x["sensor"], str(x["n_modes"]), f"{x['gain']:.3f}"] for x in u["sensors"]], indent=4)]
+        shown = {(e["name"], a["name"]) for e in final for a in e["indistinguishable_from"]}
         for t in self.indistinguishable:
-            lines.append(f"Cannot be told apart from {t['chosen']}: {t['alternative']} (evidence {t['delta_log_evidence']:.1f} lower, "
-                         f"predictions {math.sqrt(t['distance']):.2f} σ apart).")
+            if (t["chosen"], t["alternative"]) not in shown:
+                lines.append(f"Cannot be told apart from {t['chosen']}: {t['alternative']} (evidence {t['delta_log_evidence']:.1f} lower, "
+                             f"predictions {math.sqrt(t['distance']):.2f} σ apart).")
         if self.subsystems:
             lines += ["", "Test modes with no counterpart in the model (an unmodelled subsystem?):", _table(
                 ["f (Hz)", "moves most at", "region", "fitted subsystem"],
@@ -522,7 +585,7 @@ def diagnose(
         obs = obs.with_overlap(overlap_counts(obs, pred0, pairs0))
         lone = [i for i in range(obs.n_modes) if i not in pairs0]
         if lone:
-            found = lone_modes(engine, obs, lone, cands, pred0)
+            found = lone_modes(engine, obs, lone, cands, pred0, pairs0)
             mixed = [x for x in found if x["mixture_mac"] >= MIXTURE_MAC]
             vague = [x for x in found if x["mixture_mac"] < MIXTURE_MAC and x["z_shape"] < SUBSYSTEM_Z]
             subsystems = [x for x in found if x["mixture_mac"] < MIXTURE_MAC and x["z_shape"] >= SUBSYSTEM_Z]
@@ -533,8 +596,9 @@ def diagnose(
                              + ", ".join(f"{f:.2f}" for f in x["mixture_of_hz"]) + f" Hz (its shape {100 * x['mixture_mac']:.0f} % in their span): "
                              "an identification artefact of a dense cluster, not an unmodelled subsystem")
             for x in vague:
-                notes.append(f"the test mode at {x['frequency_hz']:.3f} Hz matches no model mode, but its shape is identified too loosely "
-                             f"({x['z_shape']:.1f} standard deviations from the close model modes' span, under {SUBSYSTEM_Z:g}) to call it an "
+                notes.append(f"the test mode at {x['frequency_hz']:.3f} Hz matches no model mode, but its shape is too close to the close model modes' span "
+                             f"({x['z_shape']:.1f} standard deviations from it, under {SUBSYSTEM_Z:g}; the σ combines the identified shape's with the model's own "
+                             f"shape error there, mean 1 − MAC {x['cluster_shape_error']:.2f} of the paired modes beyond their σ) to call it an "
                              "unmodelled subsystem")
             obs = obs.select([i for i in range(obs.n_modes) if i in pairs0])
         timings["prepare_s"] = time.perf_counter() - t0
@@ -594,7 +658,7 @@ def diagnose(
     unexplained = _unexplained_report(obs, sel.final, sel.fit_check) if verdict == "unexplained" else {}
     timings["total_s"] = time.perf_counter() - t0
     return Diagnosis(verdict, where, sel, tuple(before), tuple(after), gap, tuple(notes), obs, tuple(twins), unexplained, timings, dict(identification or {}),
-                     tuple(aliases), tuple(subsystems))
+                     tuple(aliases), tuple(subsystems), engine)
 
 
 def diagnose_folder(

@@ -66,6 +66,10 @@ class Fit:
         The residuals at the optimum.
     prediction
         The model's modes at the optimum.
+    fisher
+        The Gauss-Newton information ``JᵀJ`` over the free parameters ``free`` (indices into the
+        effects followed by α, β; internal coordinates): what the data fix jointly
+        (:mod:`.identifiable`).
     """
 
     effects: tuple[tuple[Candidate, float], ...]
@@ -82,6 +86,8 @@ class Fit:
     prediction: Prediction
     evaluations: int = 0
     modes: tuple[int, ...] | None = None
+    fisher: np.ndarray | None = None
+    free: tuple[int, ...] = ()
 
     @property
     def candidates(self) -> tuple[Candidate, ...]:
@@ -388,7 +394,7 @@ def _finish(cands, eff, a, b, x, res, pred, J, free, n_eval, modes, log_prior_ex
             interval.append((float(v), float(v)))
             at_bound.append(False)
     return Fit(tuple(eff), a, b, chi2, n, log_z, bic, tuple(std), tuple(interval), tuple(at_bound), res, pred, n_eval,
-               None if modes is None else tuple(int(m) for m in modes))
+               None if modes is None else tuple(int(m) for m in modes), H, tuple(int(k) for k in fi))
 
 
 def _fit_grid(engine, obs, cands, values, alpha, beta, k, search, modes, grid_points, n0, schedule) -> Fit:

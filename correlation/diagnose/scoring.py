@@ -8,13 +8,16 @@ diagnosis against it (:func:`score_case`); :func:`score_suite` aggregates the fi
 
 - **in the library** (``single``, ``double``): the first selected effect is the true one (type
   and target: top-1), group- and structure-level truths found at that level, both of two found;
-- **null**: no gap reported (a false alarm otherwise);
+  a selected effect stands for a truth it reports as a look-alike only where the test cannot
+  tell the two apart at the truth (:func:`lookalike_truths`);
+- **null**: no gap reported and no subsystem (a false alarm otherwise);
 - **test faults**: the fault named as the test's (its type, and its sensor for one sensor's);
 - **out of the library**: reported as such (verdict "unexplained", or a test mode reported as an
   unmodelled subsystem), and where: the top-ranked region of the diagnosis' "where" (or the
   region of the subsystem it reports) overlaps the regions the truth changed, each judged at the
   smallest part of the library that holds it (a motor by its foot: the library's resolution);
-- **spurious effects**: a selected effect that is no truth, in any case whose truth is known;
+- **spurious effects**: a selected effect that is no truth, or a reported unmodelled subsystem, in
+  any case whose truth is known;
 - sizes (relative error, 90 % interval coverage) of the effects found right, the shrinkage of the
   gap (all modes and held out) in the cases diagnosed right, the confusion matrix of the true
   type against the first selected type.
@@ -31,7 +34,7 @@ import numpy as np
 
 from .blind import _DAMPING_TYPES, KINDS, BlindCase, draw_case, generator, read_sealed, simulate_case
 
-__all__ = ["CaseScore", "score_case", "run_case", "BlindTask", "run_blind_task", "run_suite", "SuiteScore", "score_suite"]
+__all__ = ["CaseScore", "score_case", "lookalike_truths", "run_case", "BlindTask", "run_blind_task", "run_suite", "SuiteScore", "score_suite"]
 
 #: A test fault's value is right within this relative error (a sign or an axis exactly).
 _FAULT_RTOL = 0.05
@@ -111,13 +114,60 @@ def _fault_matches(case: BlindCase, row: Mapping[str, Any], sensor_names: Sequen
     return True
 
 
-def score_case(case: BlindCase, result: Mapping[str, Any], *, seconds: float = 0.0) -> CaseScore:
-    """Score a diagnosis (``Diagnosis.to_dict()``) against the case's truth."""
+def lookalike_truths(diagnosis: Any, case: BlindCase) -> dict[tuple[str, str], dict[str, Any]]:
+    """The selected effects that stand for a truth the test cannot tell them from: a selected
+    effect that is no truth, whose reported look-alikes (``indistinguishable_from``) hold a truth
+    not selected, *and* whose final model predicts the identified modes within the selection's
+    ``distinct`` (mean squared standard deviations per mode) of the same model with that truth,
+    at its true value, in its place — computed from the two models' predictions at the truth,
+    not from the names. ``(type, target)`` selected → ``{"truth": (type, target), "distance":
+    mean squared σ per mode}``."""
+    from dataclasses import replace
+
+    from .residuals import residuals
+    from .stepwise import prediction_distance
+
+    engine = getattr(diagnosis, "engine", None)
+    if diagnosis.verdict != "explained" or engine is None or not case.effects:
+        return {}
+    final = diagnosis.selection.final
+    truth = {(e["type"], e["target"]): float(e["value"]) for e in case.effects}
+    chosen = {(c.type, c.target) for c, _ in final.effects}
+    rows = {r["name"]: r for r in diagnosis.effects() if r["selected"]}
+    by_name = {c.name: c for c in engine.candidates}
+    out: dict[tuple[str, str], dict[str, Any]] = {}
+    for k, (c, _) in enumerate(final.effects):
+        if (c.type, c.target) in truth or c.name not in rows:
+            continue
+        for alt in rows[c.name]["indistinguishable_from"]:
+            t = (alt["type"], alt["region"])
+            if t not in truth or t in chosen or alt["name"] not in by_name or any(o["truth"] == t for o in out.values()):
+                continue
+            effects = [e for j, e in enumerate(final.effects) if j != k] + [(by_name[alt["name"]], truth[t])]
+            pred = engine.predict(effects, final.alpha, final.beta)
+            res = residuals(diagnosis.observations, pred, modes=final.modes, pairs=final.residuals.pairs)
+            d = prediction_distance(final, replace(final, residuals=res, prediction=pred))
+            if d < diagnosis.selection.settings.distinct:
+                out[(c.type, c.target)] = {"truth": t, "distance": float(d)}
+                break
+    return out
+
+
+def score_case(case: BlindCase, result: Mapping[str, Any], *, seconds: float = 0.0,
+               lookalikes: Mapping[tuple[str, str], Mapping[str, Any]] | None = None) -> CaseScore:
+    """Score a diagnosis (``Diagnosis.to_dict()``) against the case's truth. ``lookalikes``
+    (:func:`lookalike_truths`) maps a selected effect to the truth the test cannot tell it from:
+    it is scored as that truth."""
     gen = generator(case.base or None)
     verdict = str(result["verdict"])
     selected = [e for e in result["effects"] if e["selected"]]
+    lookalikes = dict(lookalikes or {})
     found = tuple((e["type"], e["region"]) for e in selected)
+    found = tuple(tuple(lookalikes[f]["truth"]) if f in lookalikes else f for f in found)
     truth = [(e["type"], e["target"]) for e in case.effects]
+    # a reported unmodelled subsystem is a claim about the structure: a flag when the truth is
+    # out of the library, a false alarm in a null case, a spurious finding beside a known truth
+    claims_subsystem = bool(result.get("subsystems"))
     explained = verdict == "explained"
     predicted = selected[0]["type"] if explained and selected else ("unexplained" if verdict == "unexplained" else "none")
     top1 = both = flagged = false_alarm = group_right = fault_named = where_right = spurious = None
@@ -125,8 +175,8 @@ def score_case(case: BlindCase, result: Mapping[str, Any], *, seconds: float = 0
     # the sensors as the diagnosis names them: by their points where the model has one
     sensor_names = [s.point for s in gen.campaign.sensors]
     if case.kind == "null":
-        false_alarm = verdict != "no significant gap"
-        spurious = bool(selected) and explained
+        false_alarm = verdict != "no significant gap" or claims_subsystem
+        spurious = (bool(selected) and explained) or claims_subsystem
     elif case.kind in ("single", "double"):
         top1 = bool(explained and found and found[0] in truth)
         if case.kind == "single":
@@ -136,11 +186,11 @@ def score_case(case: BlindCase, result: Mapping[str, Any], *, seconds: float = 0
                 group_right = top1
         else:
             both = bool(explained and all(t in found for t in truth))
-        spurious = bool(explained and any(f not in truth for f in found))
+        spurious = bool(explained and any(f not in truth for f in found)) or claims_subsystem
     elif case.kind == "test_fault":
         level = "test"
         fault_named = bool(explained and selected and _fault_matches(case, selected[0], sensor_names))
-        spurious = bool(explained and any(not _fault_matches(case, s, sensor_names) for s in selected))
+        spurious = bool(explained and any(not _fault_matches(case, s, sensor_names) for s in selected)) or claims_subsystem
     else:
         subsystems = result.get("subsystems", [])
         flagged = verdict == "unexplained" or bool(subsystems)
@@ -180,7 +230,8 @@ def score_case(case: BlindCase, result: Mapping[str, Any], *, seconds: float = 0
         float(seconds), predicted, group_right, fault_named, where_right, spurious, level,
         {"selected": [{k: s[k] for k in ("type", "region", "value", "interval_90", "score", "level")} for s in selected],
          "truth": [dict(e) for e in case.effects], "fault": None if case.fault is None else dict(case.fault),
-         "ool": None if case.ool is None else dict(case.ool), "subsystems": list(result.get("subsystems", []))},
+         "ool": None if case.ool is None else dict(case.ool), "subsystems": list(result.get("subsystems", [])),
+         "lookalikes": [{"selected": list(k), "truth": list(v["truth"]), "distance": v["distance"]} for k, v in lookalikes.items()]},
     )
 
 
@@ -203,7 +254,8 @@ def run_case(case: BlindCase, workdir: str | Path, *, cache: dict | None = None,
     diagnosis = diagnose_folder(folder, model=model, cache=cache)
     result = diagnosis.to_dict()
     t2 = time.perf_counter()
-    score = score_case(read_sealed(folder), result, seconds=t2 - t0)
+    sealed = read_sealed(folder)
+    score = score_case(sealed, result, seconds=t2 - t0, lookalikes=lookalike_truths(diagnosis, sealed))
     if not keep:
         shutil.rmtree(folder, ignore_errors=True)
         for p in (truth_path_for(folder), sealed_path_for(folder)):

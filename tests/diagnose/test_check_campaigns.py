@@ -60,11 +60,19 @@ def test_every_springs_wire_softer_is_all_springs_at_once(checks):
     if c.name == "stiffness:legs":
         told = {t["alternative"] for t in d.indistinguishable} | {a["a"] for a in d.aliases} | {a["b"] for a in d.aliases}
         assert "stiffness:springs" in told, (d.indistinguishable, d.aliases[:5])
+    # the lone test mode at 28.31 Hz in the 25–29 Hz cluster is no subsystem: 5.0 σ of its shape
+    # off the close model modes' span, but 1.7 σ with the model's own shape error there (its
+    # paired neighbours are 1 − MAC 0.12 beyond their σ off their partners)
+    assert d.to_dict()["subsystems"] == [], d.to_dict()["subsystems"]
 
 
 def test_both_legs_heavier_is_the_legs_group(checks):
-    c, v = _only(checks("legs_heavier"))
+    d = checks("legs_heavier")
+    c, v = _only(d)
     assert c.name == "mass:legs" and c.level == "group" and abs(v - 1.12) < 0.006
+    # no subsystem: the lone 28.06 Hz mode is 5.4 σ of its shape off the close modes' span, 1.4 σ
+    # with the model's own error in that cluster (1 − MAC 0.21 beyond σ)
+    assert d.to_dict()["subsystems"] == [], d.to_dict()["subsystems"]
 
 
 def test_one_lossy_lower_module_is_that_module(checks):
