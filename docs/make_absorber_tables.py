@@ -104,6 +104,18 @@ def main() -> None:
             lines.append(f"| {name} | {a:g} | {b:g} | {c:.3f} | {st.target.frequency:.3f} | {pct(st.target.zeta)} |")
         except Exception as err:  # e.g. undamped rigid-body modes cannot be walked
             lines.append(f"| {name} | {a:g} | {b:g} | {c:.3f} | – | – ({type(err).__name__}) |")
+    # Convergence of the modal reduction with the basis (contacts calibrated on the 60-mode basis)
+    lines += [
+        "",
+        "Convergence of the reduction with the basis size (`walking_study(..., basis=N)`; the contacts calibrated on 60 modes):",
+        "",
+        "| basis (undamped modes) | head mode ζ, calibrated contacts | head mode ζ, the model file's contacts |",
+        "| ---: | ---: | ---: |",
+    ]
+    beta = relative_fit_rayleigh()[1]
+    for n in (60, 120, 160):
+        zs = [walking_study(model, WalkingDamping(0.0, beta, c), basis=n).target.zeta for c in (wheel_c, file_c)]
+        lines.append(f"| {n} | {pct(zs[0])} | {pct(zs[1])} |")
     # Sensitivities
     base = study.design.study
     design = study.design
