@@ -21,8 +21,8 @@ from correlation.absorber.statespace import WalkingDamping, duncan_modes, walkin
 from correlation.fe.eigen import solve_modes
 
 #: Measured on the nominal model (docs/absorber.md, table of docs/floor_head_mode.py): the damped
-#: head mode at the calibrated contacts, 1.7155 Hz, ζ = 2.2 %.
-MEASURED_HEAD_HZ = 1.7155
+#: head mode at the calibrated contacts, 1.71545 Hz, ζ = 2.2 % (python benchmarks/absorber.py: 1.7155).
+MEASURED_HEAD_HZ = 1.71545
 
 
 def _undamped_head(model):
@@ -71,7 +71,7 @@ def test_lateral_grip_leaves_the_fore_aft_head_mode_alone(rollo_walking):
 def test_head_mode_stays_where_the_contact_physics_puts_it(rollo_study):
     # Regression pin of the measured miss (the target below is a strict xfail): a change of the
     # contact model or the structure that moves the head mode must update both.
-    assert rollo_study.target.frequency == pytest.approx(MEASURED_HEAD_HZ, rel=0.01)
+    assert rollo_study.target.frequency == pytest.approx(MEASURED_HEAD_HZ, rel=0.001)
 
 
 @pytest.mark.xfail(strict=True, reason=f"the on-floor head mode is at {MEASURED_HEAD_HZ} Hz (paper: 4.1 Hz): -58 %; "
@@ -98,11 +98,11 @@ def test_walking_model_of_a_model_with_effects_keeps_the_contacts(rollo_walking)
 # ---------------------------------------------------------------------------------------------
 # The paper's absorber (Section 4.2) against the design on the nominal model: m_a = 0.3 kg (1 % of
 # the model file's reference_mass, 30 kg), band 2–6 Hz scaled to the head mode. Measured
-# (docs/absorber_results.md): k_a 31.74 N/m, c_a 1.040 N·s/m, split 1.542 Hz / 9.6 % and
-# 1.832 Hz / 10.1 %. The misses follow from the head mode (1.72 Hz, m_eff 5.6 kg against the
+# (docs/absorber_results.md, python benchmarks/absorber.py): k_a 31.656 N/m, c_a 1.0489 N·s/m,
+# split 1.5419 Hz / 9.71 % and 1.8292 Hz / 10.15 %. The misses follow from the head mode (1.72 Hz, m_eff 5.6 kg against the
 # paper's 4.1 Hz, ≈ 2.5 kg): k_a ∝ m_a f², μ = m_a / m_eff.
 
-MEASURED_DESIGN = {"k_a": 31.74, "c_a": 1.040, "f": (1.542, 1.832), "zeta": (0.0956, 0.1011)}
+MEASURED_DESIGN = {"k_a": 31.656, "c_a": 1.0489, "f": (1.5419, 1.8292), "zeta": (0.09706, 0.10150)}
 
 
 def _split(design):
@@ -110,22 +110,24 @@ def _split(design):
 
 
 def test_nominal_design_stays_where_it_was_measured(rollo_design):
-    # Regression pin of the measured design (the paper's targets below are strict xfails).
+    # Regression pin of the measured design (the paper's targets below are strict xfails). The
+    # tolerances catch the β of the walking damping rounded to 7.9e-4 (k_a +0.26 %, c_a -0.9 %,
+    # ζ_low -1.5 %), which the earlier 2 % / 5 % / 1 % / 5 % let pass unnoticed.
     f, z = _split(rollo_design)
     assert rollo_design.absorber.mass == pytest.approx(0.3, rel=1e-12)
-    assert rollo_design.absorber.stiffness == pytest.approx(MEASURED_DESIGN["k_a"], rel=0.02)
-    assert rollo_design.absorber.damping == pytest.approx(MEASURED_DESIGN["c_a"], rel=0.05)
-    assert f == pytest.approx(MEASURED_DESIGN["f"], rel=0.01) and z == pytest.approx(MEASURED_DESIGN["zeta"], rel=0.05)
+    assert rollo_design.absorber.stiffness == pytest.approx(MEASURED_DESIGN["k_a"], rel=0.002)
+    assert rollo_design.absorber.damping == pytest.approx(MEASURED_DESIGN["c_a"], rel=0.005)
+    assert f == pytest.approx(MEASURED_DESIGN["f"], rel=0.001) and z == pytest.approx(MEASURED_DESIGN["zeta"], rel=0.005)
 
 
-@pytest.mark.xfail(strict=True, reason="k_a = 31.74 N/m against 158.2 N/m (-80 %), c_a = 1.040 against 3.2 N·s/m (-68 %)")
+@pytest.mark.xfail(strict=True, reason="k_a = 31.66 N/m against 158.2 N/m (-80 %), c_a = 1.049 against 3.2 N·s/m (-67 %)")
 def test_design_is_the_papers_absorber(rollo_design):
     # Paper, Section 4.2: k_a = 158.2 N/m, c_a = 3.2 N·s/m (issue 17: within 15 %).
     assert rollo_design.absorber.stiffness == pytest.approx(158.2, rel=0.15)
     assert rollo_design.absorber.damping == pytest.approx(3.2, rel=0.15)
 
 
-@pytest.mark.xfail(strict=True, reason="split 1.542 Hz / 9.6 % and 1.832 Hz / 10.1 % against 3.3 Hz / 12.7 % and 4.6 Hz / 14.6 %")
+@pytest.mark.xfail(strict=True, reason="split 1.542 Hz / 9.7 % and 1.829 Hz / 10.1 % against 3.3 Hz / 12.7 % and 4.6 Hz / 14.6 %")
 def test_split_modes_are_the_papers(rollo_design):
     # Paper, Section 4.2: f_3 = 3.3 Hz, ζ_3 = 12.7 %; f_4 = 4.6 Hz, ζ_4 = 14.6 % (issue 17: f within
     # 10 %, ζ within 20 %).
