@@ -273,7 +273,8 @@ class AbsorberStudy:
             rows += [
                 ("truth: head mode", f"{s['truth']['target_mode']['f_hz']:.3f} Hz, ζ {100 * s['truth']['target_mode']['zeta']:.2f} %", ""),
                 ("truth: nominal design", f"peak ×{s['truth_peak_reduction_nominal_design']:.2f}, RMS {s['truth_rms_before']:.4f} → {s['truth_rms_after_nominal_design']:.4f} m/s²", ""),
-                ("truth: updated design", "—" if self.updated_truth is None else f"peak ×{self.updated_truth.peak_reduction:.2f}, RMS {self.updated_truth.rms_before:.4f} → {self.updated_truth.rms_after:.4f} m/s²", "needs --updated-model"),
+                ("truth: updated design", "—" if self.updated_truth is None else f"peak ×{self.updated_truth.peak_reduction:.2f}, RMS {self.updated_truth.rms_before:.4f} → {self.updated_truth.rms_after:.4f} m/s²",
+                 "needs --updated-model" if self.updated_truth is None else f"{100 * self.updated_truth.peak_reduction / self.oracle.peak_reduction:.1f} % of the oracle's peak reduction"),
                 ("truth: oracle design (reference only)", f"peak ×{self.oracle.peak_reduction:.2f}, RMS → {self.oracle.rms_after:.4f} m/s²", ""),
             ]
         if ref is None:

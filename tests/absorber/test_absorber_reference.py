@@ -82,3 +82,16 @@ def test_the_loader_refuses_a_reference_that_is_not_a_table(tmp_path):
     with pytest.raises(ModelError) as err:
         read_absorber_declaration(path)
     assert (err.value.file, err.value.record, err.value.field) == (str(path), "absorber", "reference")
+
+
+def test_the_updated_designs_row_is_judged_against_the_oracle_when_given():
+    """With an updated model (here the nominal file itself, so design (b) = design (a)), the row
+    states the updated design's share of the oracle's peak reduction instead of asking for one."""
+    from ema.resources import data_path
+
+    study = run_absorber_study(updated=data_path("models", "rollo.toml"), count=20, basis=60)
+    row = {q: (ours, target) for q, ours, _paper, target in study.table()}["truth: updated design"]
+    share = 100 * study.updated_truth.peak_reduction / study.oracle.peak_reduction
+    assert row[1] == f"{share:.1f} % of the oracle's peak reduction"
+    assert study.updated_truth.peak_reduction == pytest.approx(study.truth.peak_reduction, rel=1e-9)
+    assert share < 100.0  # the nominal design on the truth is short of the oracle (×1.316 vs ×1.360)
