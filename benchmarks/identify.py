@@ -132,29 +132,18 @@ def errors(freq: np.ndarray, damp: np.ndarray, true_f: np.ndarray, true_z: np.nd
 def campaign_set():
     """The default campaign (data/campaigns/rollo_lab.toml) simulated, H1 with the lab's
     windows: the 138 FRFs to 2048 Hz and the truth's structural modes in 0–40 Hz."""
-    import json as _json
     import tempfile
     from pathlib import Path
 
+    from correlation.diagnose.testdata import read_test_folder
     from correlation.virtual.campaign import load_campaign
-    from correlation.virtual.simulate import simulate_campaign, truth_path_for
-    from ema.io.uff import read_time
-    from ema.signal.estimate import estimate_frf
+    from correlation.virtual.simulate import simulate_campaign, structural_modes, truth_path_for
 
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / "rollo_lab"
-        result = simulate_campaign(load_campaign(), folder, progress=False)
-        proc = _json.loads((folder / "setup.json").read_text())["processing"]
-
-        def hits():
-            for path in result.files:
-                yield from read_time(path)
-
-        frf = estimate_frf(hits(), force_window=proc["force_window_s"], exp_window=proc["exp_window_s"]).frf
-        truth = _json.loads(truth_path_for(folder).read_text())
-    lo, hi = truth["band_hz"]
-    # structural, oscillatory modes: not the suspension modes, not overdamped real poles (ζ = 1)
-    modes = [m for m in truth["modes"] if not m["rigid"] and m["damping_ratio"] < 1.0 and lo <= m["frequency_hz"] <= hi]
+        simulate_campaign(load_campaign(), folder, progress=False)
+        frf = read_test_folder(folder).frf  # H1 with the lab's windows (setup.json)
+        modes = structural_modes(json.loads(truth_path_for(folder).read_text()))
     return frf, np.array([m["frequency_hz"] for m in modes]), np.array([m["damping_ratio"] for m in modes])
 
 

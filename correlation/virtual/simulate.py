@@ -30,7 +30,7 @@ from ema.complexity import mpc
 
 from .truth import TruthModes, truth_modes
 
-__all__ = ["SimulationResult", "simulate_campaign", "truth_path_for"]
+__all__ = ["SimulationResult", "simulate_campaign", "structural_modes", "truth_path_for"]
 
 # The UFF header date of every simulated file: fixed, so the same seed gives the same bytes.
 _WRITTEN = datetime(2021, 3, 25, 12, 0, 0)
@@ -50,6 +50,13 @@ def truth_path_for(folder: str | Path) -> Path:
     """Where the truth of a simulated test folder is written (beside it, never inside)."""
     folder = Path(folder)
     return folder.parent / f"{folder.name}.truth.json"
+
+
+def structural_modes(truth: dict[str, Any]) -> list[dict[str, Any]]:
+    """The truth's modes an identification is scored on: structural (not the suspension's
+    ``rigid`` modes), oscillatory (not the overdamped real poles, ζ = 1) and in its ``band_hz``."""
+    lo, hi = truth["band_hz"]
+    return [m for m in truth["modes"] if not m["rigid"] and m["damping_ratio"] < 1.0 and lo <= m["frequency_hz"] <= hi]
 
 
 def _file_name(dof: DOF, hit: int) -> str:

@@ -23,12 +23,11 @@ import pytest
 
 from correlation.virtual.campaign import load_campaign
 from shortfall import known_shortfall, miss
-from correlation.virtual.simulate import simulate_campaign, truth_path_for
+from correlation.diagnose.testdata import read_test_folder
+from correlation.virtual.simulate import simulate_campaign, structural_modes, truth_path_for
 from ema.dof import DOF
 from ema.identify import identify, refine_model
 from ema.mac import correlation_matrix
-from ema.io.uff import read_time
-from ema.signal.estimate import estimate_frf
 
 pytestmark = pytest.mark.slow
 
@@ -44,17 +43,9 @@ PIN_F, PIN_Z = 0.005, 0.05
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory):
     folder = tmp_path_factory.mktemp("campaign") / "rollo_lab"
-    result = simulate_campaign(load_campaign(), folder, progress=False)
-    proc = json.loads((folder / "setup.json").read_text())["processing"]
-
-    def hits():
-        for path in result.files:
-            yield from read_time(path)
-
-    frf = estimate_frf(hits(), force_window=proc["force_window_s"], exp_window=proc["exp_window_s"]).frf
-    truth = json.loads(truth_path_for(folder).read_text())
-    lo, hi = truth["band_hz"]
-    modes = [m for m in truth["modes"] if not m["rigid"] and m["damping_ratio"] < 1.0 and lo <= m["frequency_hz"] <= hi]
+    simulate_campaign(load_campaign(), folder, progress=False)
+    frf = read_test_folder(folder).frf  # H1 with the lab's windows (setup.json)
+    modes = structural_modes(json.loads(truth_path_for(folder).read_text()))
     found = identify(frf, band=(0.0, 50.0), max_order=80)
     return modes, found, frf
 
