@@ -110,32 +110,57 @@ def cluster_shape_error(obs: Observations, pred: Any, pairs: Mapping[int, int], 
     return float(np.mean(excess)) if excess else 0.0
 
 
+def receptance_columns(pred: Any, omega: float) -> np.ndarray:
+    """The model's receptance at the test DOFs for a force at each test DOF, ``H(iω)`` (columns),
+    from its complex modes (``ψᵀAψ = 1``): ``Σ_j ψ_j ψ_jᵀ/(iω − λ_j) + c.c.``."""
+    psi, lam = pred.shapes, pred.poles
+    return (psi / (1j * omega - lam)[None, :]) @ psi.T + (psi.conj() / (1j * omega - lam.conj())[None, :]) @ psi.conj().T
+
+
 def lone_modes(engine: Engine, obs: Observations, lone: Sequence[int], candidates: Sequence[Candidate], pred: Any,
                pairs: Mapping[int, int] | None = None) -> list[dict]:
     """Each test mode without a model counterpart: whether it is a mixture of the model's close
     modes (its shape in their span, :data:`MIXTURE_MAC`; an identification artefact), how far
     its shape is from that span in standard deviations (``z_shape``: the identified shape's σ
     and the model's own shape error in the cluster, :func:`cluster_shape_error`, from the test
-    modes ``pairs`` holds there) and where it moves most — the test DOF of its largest shape
-    component, the named point nearest to it and the part (level ``region``) holding that node:
-    the place of an unmodelled subsystem (a resonator, a loose part)."""
+    modes ``pairs`` holds there) and where a force reproduces its shape best — the test DOF
+    whose receptance column at the mode's frequency has the largest MAC with it
+    (``force_mac``; :func:`receptance_columns`), the named point nearest to it and the part
+    (level ``region``) holding that node: the place of an unmodelled subsystem (a resonator, a
+    loose part) — and where it moves most (``moves_most_at``)."""
     model = engine.prepared
     s = model.structure
     fe_nodes = engine.mapping_test.fe_nodes
-    parts = [c.target for c in candidates if c.type == "stiffness" and c.level == "region"]
-    nodes_of = {r: s.region_nodes(r) for r in parts if r in s.regions or r in s.groups}
+    # the library's parts (level region; a part of lumped masses has a mass candidate only)
+    parts = list(dict.fromkeys(c.target for c in candidates if c.type in ("stiffness", "mass") and c.level == "region"))
+    # a node names the smallest part holding its own (leaf) region — not a part that merely
+    # touches it: a knee node is the lower module's attachment, though the upper spring ends there
+    leaves_of = {r: set(s.expand_region(r)) for r in parts if r in s.regions or r in s.groups}
+    leaf_nodes = {r: set(int(n) for n in s.region_nodes(r)) for r in s.regions}
     region_of: dict[int, str] = {}
-    for r in sorted(nodes_of, key=lambda r: nodes_of[r].size):  # the smallest part holding a node names it
-        for n in nodes_of[r]:
-            region_of.setdefault(int(n), r)
+    for leaf in sorted(leaf_nodes, key=lambda r: len(leaf_nodes[r])):
+        holding = [p for p, ls in leaves_of.items() if leaf in ls]
+        if holding:
+            part = min(holding, key=lambda p: len(leaves_of[p]))
+            for n in leaf_nodes[leaf]:
+                region_of.setdefault(n, part)
     out = []
     for i in lone:
-        k = int(np.argmax(np.abs(obs.shapes[:, i])))
+        moves = int(np.argmax(np.abs(obs.shapes[:, i])))
+        # where a force reproduces the shape: a subsystem (a resonator on a stalk, a loose part)
+        # drives the structure through its attachment, so near its frequency the structure
+        # moves as the model's receptance column of a force there, H(iω)·e_d — which need not
+        # be where it moves most (a head swinging on its springs moves most for a force anywhere)
+        cols = receptance_columns(pred, 2 * math.pi * float(obs.frequency[i]))
+        u = obs.shapes[:, i]
+        fit = np.abs(cols.conj().T @ u) ** 2 / np.maximum(np.real(np.sum(cols.conj() * cols, axis=0)) * float(np.real(np.vdot(u, u))), 1e-300)
+        k = int(np.argmax(fit))
         node = int(fe_nodes[k])
         xyz = np.asarray(s.coords[s.index[node]], dtype=float)
         point = min(model.points, key=lambda p: float(np.linalg.norm(np.asarray(model.points[p].coords) - xyz))) if model.points else None
         near = [int(n) for n in np.asarray(s.node_ids)[np.argsort(np.linalg.norm(np.asarray(s.coords) - xyz, axis=1))[:8]]]
-        region = next((region_of[n] for n in near if n in region_of), None)
+        # the node itself first (coincident nodes at a joint belong to the parts it joins)
+        region = next((region_of[n] for n in [node] + near if n in region_of), None)
         f = obs.frequency[i]
         close = np.flatnonzero(np.abs(pred.frequency - f) <= LONE_DF * 0.3 * f)
         mix = span_share(obs.shapes[:, i], pred.shapes[:, close])
@@ -144,7 +169,8 @@ def lone_modes(engine: Engine, obs: Observations, lone: Sequence[int], candidate
         # with the model's own shape error in the cluster
         err = cluster_shape_error(obs, pred, pairs or {}, close)
         z = math.sqrt(max(1.0 - mix, 0.0)) / math.sqrt(float(obs.shape_sigma[i]) ** 2 + err)
-        out.append({"frequency_hz": float(f), "damping_ratio": float(obs.damping[i]), "dof": str(obs.dofs[k]), "point": point,
+        out.append({"frequency_hz": float(f), "damping_ratio": float(obs.damping[i]), "dof": str(obs.dofs[k]), "force_mac": float(fit[k]),
+                    "moves_most_at": str(obs.dofs[moves]), "point": point,
                     "region": region, "mixture_mac": mix, "mixture_of_hz": [float(x) for x in pred.frequency[close]], "z_shape": z,
                     "cluster_shape_error": err, "fit": None})
     return out
@@ -406,7 +432,7 @@ class Diagnosis:
                              f"predictions {math.sqrt(t['distance']):.2f} σ apart).")
         if self.subsystems:
             lines += ["", "Test modes with no counterpart in the model (an unmodelled subsystem?):", _table(
-                ["f (Hz)", "moves most at", "region", "fitted subsystem"],
+                ["f (Hz)", "a force there reproduces it", "region", "fitted subsystem"],
                 [[f"{x['frequency_hz']:.3f}", x.get("point") or "—", x.get("region") or "—", x.get("fit") or "—"] for x in self.subsystems])]
         lines += ["", "Where — regions, by the misfit a change there would remove (first order):", _table(
             ["rank", "region", "score", "dominant"], [[str(r["rank"]), r["region"], f"{r['score']:.1f}", r["dominant"]] for r in self.where.regions[:5]])]
@@ -588,13 +614,22 @@ def diagnose(
             found = lone_modes(engine, obs, lone, cands, pred0, pairs0)
             mixed = [x for x in found if x["mixture_mac"] >= MIXTURE_MAC]
             vague = [x for x in found if x["mixture_mac"] < MIXTURE_MAC and x["z_shape"] < SUBSYSTEM_Z]
-            subsystems = [x for x in found if x["mixture_mac"] < MIXTURE_MAC and x["z_shape"] >= SUBSYSTEM_Z]
+            # a subsystem attached at a point drives the structure through it: its mode must be
+            # the structure's response to a force at a point at least as well as it is a mixture
+            # of the close model modes; the best-located first
+            far = [x for x in found if x["mixture_mac"] < MIXTURE_MAC and x["z_shape"] >= SUBSYSTEM_Z]
+            unforced = [x for x in far if x["force_mac"] <= x["mixture_mac"]]
+            subsystems = sorted([x for x in far if x["force_mac"] > x["mixture_mac"]], key=lambda x: -x["force_mac"])
             notes.append(f"test modes with no counterpart in the nominal model (MAC < 0.4 or more than {100 * LONE_DF:.0f} % away), left out of the "
                          "selection: " + ", ".join(f"{obs.frequency[i]:.3f} Hz" for i in lone))
             for x in mixed:
                 notes.append(f"the test mode at {x['frequency_hz']:.3f} Hz is a mixture of the model's close modes at "
                              + ", ".join(f"{f:.2f}" for f in x["mixture_of_hz"]) + f" Hz (its shape {100 * x['mixture_mac']:.0f} % in their span): "
                              "an identification artefact of a dense cluster, not an unmodelled subsystem")
+            for x in unforced:
+                notes.append(f"the test mode at {x['frequency_hz']:.3f} Hz matches no model mode, but no force at a test DOF reproduces its shape "
+                             f"(best MAC {x['force_mac']:.2f} at {x['dof']}) better than the close model modes' span does ({x['mixture_mac']:.2f}): "
+                             "an identification artefact rather than an unmodelled subsystem")
             for x in vague:
                 notes.append(f"the test mode at {x['frequency_hz']:.3f} Hz matches no model mode, but its shape is too close to the close model modes' span "
                              f"({x['z_shape']:.1f} standard deviations from it, under {SUBSYSTEM_Z:g}; the σ combines the identified shape's with the model's own "
