@@ -149,16 +149,29 @@ def _a_form(eta_i: np.ndarray, eta_j: np.ndarray, lam_i: np.ndarray, lam_j: np.n
 
 
 def _clusters(lam: np.ndarray, scale: float, rtol: float = 1e-7) -> list[np.ndarray]:
-    """Groups of (numerically) equal poles."""
+    """Groups of (numerically) equal poles, by increasing |λ|: a pole joins the first group whose
+    first pole is within ``rtol · max(|λ|, scale)`` of it. A pole with no such neighbour either
+    way (most of them) is a group of its own, found at once; only the others are compared one
+    by one (the same groups, in the same order, as comparing every pole with every group)."""
+    lam = np.asarray(lam)
     order = np.argsort(np.abs(lam), kind="stable")
+    tol = rtol * np.maximum(np.abs(lam), scale)
+    close = np.abs(lam[:, None] - lam[None, :]) <= tol[None, :]  # close[i, j]: i may join j's group
+    np.fill_diagonal(close, False)
+    alone = ~(close.any(axis=0) | close.any(axis=1))
     groups: list[list[int]] = []
+    shared: list[list[int]] = []  # the groups of poles that have a neighbour
     for i in order:
-        for g in groups:
+        if alone[i]:
+            groups.append([int(i)])
+            continue
+        for g in shared:
             if abs(lam[i] - lam[g[0]]) <= rtol * max(abs(lam[g[0]]), scale):
                 g.append(int(i))
                 break
         else:
-            groups.append([int(i)])
+            shared.append([int(i)])
+            groups.append(shared[-1])
     return [np.asarray(g) for g in groups]
 
 

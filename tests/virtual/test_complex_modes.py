@@ -109,3 +109,38 @@ def test_duncan_in_basis_is_the_solver_of_modes_in_basis():
     assert sol.free.shape == (6, 0) and sol.a_check < 1e-10
     shapes = phi @ sol.coordinates
     assert np.allclose(np.einsum("ir,jr->ijr", shapes, shapes), np.einsum("ir,jr->ijr", full.shapes, full.shapes), rtol=1e-8, atol=1e-14)
+
+
+def _clusters_pairwise(lam, scale, rtol=1e-7):
+    """The reference grouping: every pole, by increasing |λ|, compared with every group's first."""
+    groups = []
+    for i in np.argsort(np.abs(lam), kind="stable"):
+        for g in groups:
+            if abs(lam[i] - lam[g[0]]) <= rtol * max(abs(lam[g[0]]), scale):
+                g.append(int(i))
+                break
+        else:
+            groups.append([int(i)])
+    return groups
+
+
+def test_pole_clusters_are_those_of_the_pairwise_comparison():
+    # the fast grouping (isolated poles at once) gives the groups, in the order, of comparing
+    # every pole with every group: rigid-body zeros, a repeated real pole (α on six rigid modes),
+    # near-equal conjugate pairs within and just beyond the tolerance, a chain of near poles
+    from correlation.fe.damped import _clusters
+
+    rng = np.random.default_rng(3)
+    for trial in range(40):
+        w = np.sort(rng.uniform(1.0, 400.0, 30))
+        lam = -0.01 * w + 1j * w
+        lam = np.concatenate([lam, lam.conj(), np.zeros(3), np.full(4, -0.7 + 0j)])
+        if trial % 2:
+            lam[5] = lam[4] * (1 + 0.5e-7)  # within the tolerance of lam[4]
+            lam[9] = lam[8] * (1 + 3e-7)  # beyond it
+            lam[12] = lam[11] * (1 + 0.6e-7)
+            lam[13] = lam[12] * (1 + 0.6e-7)  # near lam[12], not within lam[11]'s reach of both
+        lam = rng.permutation(lam)
+        got = [list(map(int, g)) for g in _clusters(lam, 400.0)]
+        assert got == _clusters_pairwise(lam, 400.0)
+        assert any(len(g) > 1 for g in got)
