@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+from collections import OrderedDict
 from dataclasses import replace
 from typing import Any, Mapping, Sequence
 
@@ -55,6 +56,8 @@ _JOINT_SOFT = 100.0
 #: 2e-5, :class:`~correlation.diagnose.observations.NoiseModel`), so that two models' evidence
 #: never differs by what their Ritz bases resolve rather than by what the data say.
 RITZ_TOLERANCE = 3.0e-6
+#: Predictions an engine remembers (:meth:`Engine.predict`).
+_MEMO = 512
 
 
 def model_fingerprint(model: Any) -> str:
@@ -181,6 +184,8 @@ class Engine:
         self._undamped: dict[Any, Undamped] = {}
         self._local: dict[Any, Space] = {}
         self._extra: dict[Any, list] = {}
+        self._directions: dict[int, tuple[Candidate, list[Direction]]] = {}
+        self._predictions: OrderedDict[tuple, tuple[Prediction, tuple]] = OrderedDict()
         self.n_evaluations = 0
 
     # ---------------------------------------------------------------- variants
@@ -244,6 +249,7 @@ class Engine:
         self._extra[dkey] = extra[len(base):]
         self._local[dkey] = build_space(space.variant, dirs, band_hz=max(1.15 * self.band_hz[1], 1.0), extra=extra)
         self._undamped.clear()
+        self._predictions.clear()
         return err
 
     def _selection(self, variant: Variant, which: str) -> Any:
@@ -267,7 +273,15 @@ class Engine:
         return out
 
     def directions(self, candidate: Candidate) -> list[Direction]:
-        """The parameter directions of a candidate (``∂K``, ``∂M`` or ``∂C`` parts) for the Ritz basis."""
+        """The parameter directions of a candidate (``∂K``, ``∂M`` or ``∂C`` parts) for the Ritz basis
+        (made once per candidate: they depend on the candidate and the prepared model only)."""
+        hit = self._directions.get(id(candidate))
+        if hit is None or hit[0] is not candidate:
+            hit = (candidate, self._make_directions(candidate))  # the candidate held: its id stays its own
+            self._directions[id(candidate)] = hit
+        return hit[1]
+
+    def _make_directions(self, candidate: Candidate) -> list[Direction]:
         t = candidate.type
         if candidate.changes_outputs_only:
             return []
@@ -372,7 +386,27 @@ class Engine:
 
     def predict(self, effects: Sequence[tuple[Candidate, float]], alpha: float, beta: float, *, space: Space | None = None) -> Prediction:
         """The model's modes in the search band with the given effects and Rayleigh damping, as
-        the test chain with the given faults would record them."""
+        the test chain with the given faults would record them.
+
+        A prediction is a pure function of the effects' values and α, β (in this engine's spaces):
+        the last :data:`_MEMO` are kept and a repeated request (a fit's continuation and a screen
+        re-visit points) is answered from them, counted as an evaluation all the same; enriching
+        a space forgets them."""
+        if space is not None:
+            return self._predict(effects, alpha, beta, space=space)
+        key = (tuple((id(c), float(v)) for c, v in effects), float(alpha), float(beta))
+        hit = self._predictions.get(key)
+        if hit is not None and all(a is c for a, (c, _) in zip(hit[1], effects)):
+            self._predictions.move_to_end(key)
+            self.n_evaluations += 1
+            return hit[0]
+        pred = self._predict(effects, alpha, beta)
+        self._predictions[key] = (pred, tuple(c for c, _ in effects))  # the candidates held: their ids stay theirs
+        if len(self._predictions) > _MEMO:
+            self._predictions.popitem(last=False)
+        return pred
+
+    def _predict(self, effects: Sequence[tuple[Candidate, float]], alpha: float, beta: float, *, space: Space | None = None) -> Prediction:
         space, und, D, proportional = self.solve(effects, alpha, beta, space=space)
         f = und.frequency
         lo, hi = self.band_hz

@@ -125,7 +125,12 @@ def _evaluate(engine: Engine, obs: Observations, effects: Sequence[tuple[Candida
 
 def profiled(engine: Engine, obs: Observations, effects: Sequence[tuple[Candidate, float]], alpha: float, beta: float,
               modes: Sequence[int] | None, iterations: int = 2) -> tuple[Prediction, Residuals, float, float]:
-    """Evaluate with (α, β) re-fitted to the damping (exactly for proportional damping)."""
+    """Evaluate with (α, β) re-fitted to the damping (exactly for proportional damping).
+
+    Under proportional damping the re-fitted α, β change the poles' damping only: the modes
+    kept, their frequencies (|λ| = ω) and their shapes up to a factor per mode (which no MAC
+    sees) stay, so the re-evaluation keeps the pairing it had (:func:`_same_modes`) instead of
+    pairing again."""
     proportional = not any(c.damping for c, _ in effects)
     pred, res = _evaluate(engine, obs, effects, alpha, beta, modes)
     for _ in range(1 if proportional else iterations):
@@ -133,8 +138,20 @@ def profiled(engine: Engine, obs: Observations, effects: Sequence[tuple[Candidat
         if abs(a2 - alpha) < 1e-9 and abs(b2 - beta) < 1e-12:
             break
         alpha, beta = a2, b2
-        pred, res = _evaluate(engine, obs, effects, alpha, beta, modes)
+        if proportional:
+            pred2 = engine.predict(effects, alpha, beta)
+            pairs = res.pairs if _same_modes(pred, pred2) else None
+            pred, res = pred2, residuals(obs, pred2, modes=modes, pairs=pairs)
+        else:
+            pred, res = _evaluate(engine, obs, effects, alpha, beta, modes)
     return pred, res, alpha, beta
+
+
+def _same_modes(a: Prediction, b: Prediction) -> bool:
+    """Whether two predictions of one undamped model under proportional damping hold the same
+    modes (the same undamped frequencies, none dropped as overdamped)."""
+    fa, fb = a.undamped_frequency, b.undamped_frequency
+    return fa.shape == fb.shape and bool(np.all(np.abs(fa - fb) <= 1e-12 * np.maximum(fa, 1.0)))
 
 
 def _to_x(effects: Sequence[tuple[Candidate, float]], alpha: float, beta: float) -> np.ndarray:

@@ -20,6 +20,7 @@ the normalised shape ``u = ψ/‖ψ‖``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import Any, Sequence
 
 import numpy as np
@@ -140,6 +141,9 @@ class Observations:
         Indices into the identified model.
     noise
         The floors.
+
+    The standard deviations (``frequency_sigma`` …) are computed once per object (it is frozen;
+    :meth:`with_scale` and the like make a new one) and are read-only arrays.
     """
 
     frequency: np.ndarray
@@ -164,36 +168,36 @@ class Observations:
     def n_modes(self) -> int:
         return int(self.frequency.size)
 
-    @property
+    @cached_property
     def frequency_sigma(self) -> np.ndarray:
         n = self.noise
         floor = np.sqrt(n.frequency**2 + (n.frequency_overlap * self.overlap) ** 2 + (n.frequency_window * self.window_damping**3) ** 2
                         + (n.frequency_damping * self.damping**2) ** 2)
-        return self.scale * np.hypot(self.frequency_std, floor * self.frequency)
+        return _read_only(self.scale * np.hypot(self.frequency_std, floor * self.frequency))
 
-    @property
+    @cached_property
     def damping_sigma(self) -> np.ndarray:
         n = self.noise
         floor = np.sqrt(n.damping**2 + (n.damping_overlap * self.overlap) ** 2 + (n.damping_window * self.window_damping**2) ** 2
                         + (n.damping_damping * self.damping) ** 2)
-        return self.scale * np.sqrt(self.damping_std**2 + (floor * self.damping) ** 2 + n.damping_abs**2)
+        return _read_only(self.scale * np.sqrt(self.damping_std**2 + (floor * self.damping) ** 2 + n.damping_abs**2))
 
-    @property
+    @cached_property
     def shape_sigma(self) -> np.ndarray:
         """Standard deviation of ``√(1 − MAC)``."""
         n = self.noise
         floor = np.sqrt(n.shape**2 + (n.shape_overlap * self.overlap) ** 2 + (n.shape_window * self.window_damping) ** 2
                         + (n.shape_damping * self.damping) ** 2)
-        return self.scale * np.sqrt(self.shape_noise + floor**2)
+        return _read_only(self.scale * np.sqrt(self.shape_noise + floor**2))
 
-    @property
+    @cached_property
     def participation_sigma(self) -> np.ndarray:
         """Standard deviation of the relative participation error."""
         n = self.noise
         floor = np.sqrt(n.participation**2 + (n.participation_overlap * self.overlap) ** 2 + (n.participation_window * self.window_damping) ** 2
                         + (n.participation_damping * self.damping) ** 2)
         base = np.zeros(self.n_modes) if self.participation_noise is None else self.participation_noise
-        return self.scale * np.sqrt(base + floor**2)
+        return _read_only(self.scale * np.sqrt(base + floor**2))
 
     def with_noise(self, noise: NoiseModel) -> "Observations":
         return replace(self, noise=noise)
@@ -219,6 +223,13 @@ class Observations:
             participation_noise=None if self.participation_noise is None else self.participation_noise[k],
             window_damping=self.window_damping[k], overlap=self.overlap[k], mpc=self.mpc[k], modes=self.modes[k],
         )
+
+
+def _read_only(x: np.ndarray) -> np.ndarray:
+    """``x`` made read-only: the standard deviations are computed once per (frozen) object and
+    shared by every caller, so none may change them in place."""
+    x.setflags(write=False)
+    return x
 
 
 def _phase_aligned(psi: np.ndarray) -> np.ndarray:

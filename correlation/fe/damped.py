@@ -353,7 +353,7 @@ def duncan_in_basis(omega: Any, Cr: Any, *, count: int | None = None) -> BasisMo
     w2 = omega[keep] ** 2
     Ck = Cr[np.ix_(keep, keep)]
     state = np.block([[np.zeros((m, m)), np.eye(m)], [-np.diag(w2), -Ck]])
-    lam, vec = la.eig(state)
+    lam, vec = la.eig(state, overwrite_a=True)  # the state matrix is ours: no copy
     if not np.all(np.isfinite(lam)):
         raise NumericalError("the Duncan eigenproblem returned non-finite poles")
     lam, eta, signs, a_off, b_off = _normalised_modes(lam, vec, m, count, scale, Ck, None, None, w2)
