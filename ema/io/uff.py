@@ -32,6 +32,7 @@ import functools
 import os
 import re
 import shutil
+import sys
 import tempfile
 import warnings
 from collections import defaultdict
@@ -858,6 +859,9 @@ def _write_uff(target: str | os.PathLike[str], sets: Sequence[dict]) -> None:
     with atomic_path(target) as tmp, tempfile.TemporaryDirectory(dir=target.parent) as scratch:
         with open(tmp, "wb") as out:
             for k, dset in enumerate(sets):
+                if _plain_58b(dset):  # pyuff packs a binary record value by value: the same bytes at once
+                    out.write(_bytes_58b(dset))
+                    continue
                 piece = Path(scratch) / f"{k}.uff"
                 try:
                     pyuff.UFF(str(piece)).write_sets([dset], mode="add")
@@ -871,6 +875,46 @@ def _write_uff(target: str | os.PathLike[str], sets: Sequence[dict]) -> None:
                 if not _ends_with_delimiter(piece):
                     out.write(b"    -1\n")
                 piece.unlink()
+
+
+#: pyuff's defaults of the dataset 58 fields this module does not set (its ``_write58``).
+_58_DEFAULTS: dict[str, Any] = {
+    "id1": "NONE", "id2": "NONE", "id3": "NONE", "id4": "NONE", "id5": "NONE", "func_id": 0, "ver_num": 0, "load_case_id": 0,
+    "rsp_ent_name": "NONE", "ref_ent_name": "NONE", "abscissa_axis_lab": "NONE", "abscissa_axis_units_lab": "NONE",
+    "abscissa_len_unit_exp": 0, "abscissa_force_unit_exp": 0, "abscissa_temp_unit_exp": 0, "ordinate_len_unit_exp": 0,
+    "ordinate_force_unit_exp": 0, "ordinate_temp_unit_exp": 0, "ordinate_axis_lab": "NONE", "ordinate_axis_units_lab": "NONE",
+    "orddenom_len_unit_exp": 0, "orddenom_force_unit_exp": 0, "orddenom_temp_unit_exp": 0, "orddenom_axis_lab": "NONE",
+    "orddenom_axis_units_lab": "NONE", "z_axis_len_unit_exp": 0, "z_axis_force_unit_exp": 0, "z_axis_temp_unit_exp": 0,
+    "z_axis_axis_lab": "NONE", "z_axis_axis_units_lab": "NONE", "z_axis_value": 0, "abscissa_spec_data_type": 0,
+    "ordinate_spec_data_type": 0, "z_axis_spec_data_type": 0, "orddenom_spec_data_type": 0,
+}
+
+
+def _plain_58b(dset: Mapping[str, Any]) -> bool:
+    """Whether :func:`_bytes_58b` writes ``dset``: a binary dataset 58 of real, evenly spaced data."""
+    return (dset.get("type") == 58 and bool(dset.get("binary")) and bool(dset.get("abscissa_spacing")) and dset.get("func_type") in (0, 1, 2, 3, 4, 6, 9)
+            and not np.iscomplexobj(dset["data"]) and len(dset["data"]) >= 2 and len(dset["x"]) >= 2)
+
+
+def _bytes_58b(dset: Mapping[str, Any]) -> bytes:
+    """A binary dataset 58 of real, evenly spaced data (:func:`_plain_58b`) byte for byte as
+    pyuff's writer makes it (double precision, this machine's byte order), the data packed at
+    once instead of value by value (``tests/io/test_uff_fast.py`` compares the two)."""
+    d = {**_58_DEFAULTS, **dset}
+    data = np.nan_to_num(np.asarray(d["data"]))
+    n = data.size
+    x = d["x"]
+    little = sys.byteorder == "little"
+    head = ["%6i\n%6i" % (-1, 58), "b%6i%6i%12i%12i%6i%6i%12i%12i\n" % (1 if little else 2, 2, 11, 8 * n, 0, 0, 0, 0)]
+    head += ["%-80s\n" % d[k] for k in ("id1", "id2", "id3", "id4", "id5")]
+    head.append("%5i%10i%5i%10i %10s%10i%4i %10s%10i%4i\n" % (d["func_type"], d["func_id"], d["ver_num"], d["load_case_id"], d["rsp_ent_name"],
+                                                            d["rsp_node"], d["rsp_dir"], d["ref_ent_name"], d["ref_node"], d["ref_dir"]))
+    head.append("%10i%10i%10i%13.5e%13.5e%13.5e\n" % (4, n, 1, x[0], x[1] - x[0], d["z_axis_value"]))
+    for axis in ("abscissa", "ordinate", "orddenom", "z_axis"):
+        head.append("%10i%5i%5i%5i %-20s %-20s\n" % (d[f"{axis}_spec_data_type"], d[f"{axis}_len_unit_exp"], d[f"{axis}_force_unit_exp"],
+                                                   d[f"{axis}_temp_unit_exp"], d[f"{axis}_axis_lab"], d[f"{axis}_axis_units_lab"]))
+    body = np.asarray(data, dtype="<f8" if little else ">f8").tobytes()
+    return "".join(head).encode("utf-8") + body + ("%6i\n" % -1).encode("utf-8")
 
 
 def _ends_with_delimiter(path: Path) -> bool:
