@@ -149,16 +149,29 @@ def _a_form(eta_i: np.ndarray, eta_j: np.ndarray, lam_i: np.ndarray, lam_j: np.n
 
 
 def _clusters(lam: np.ndarray, scale: float, rtol: float = 1e-7) -> list[np.ndarray]:
-    """Groups of (numerically) equal poles."""
+    """Groups of (numerically) equal poles, by increasing |λ|: a pole joins the first group whose
+    first pole is within ``rtol · max(|λ|, scale)`` of it. A pole with no such neighbour either
+    way (most of them) is a group of its own, found at once; only the others are compared one
+    by one (the same groups, in the same order, as comparing every pole with every group)."""
+    lam = np.asarray(lam)
     order = np.argsort(np.abs(lam), kind="stable")
+    tol = rtol * np.maximum(np.abs(lam), scale)
+    close = np.abs(lam[:, None] - lam[None, :]) <= tol[None, :]  # close[i, j]: i may join j's group
+    np.fill_diagonal(close, False)
+    alone = ~(close.any(axis=0) | close.any(axis=1))
     groups: list[list[int]] = []
+    shared: list[list[int]] = []  # the groups of poles that have a neighbour
     for i in order:
-        for g in groups:
+        if alone[i]:
+            groups.append([int(i)])
+            continue
+        for g in shared:
             if abs(lam[i] - lam[g[0]]) <= rtol * max(abs(lam[g[0]]), scale):
                 g.append(int(i))
                 break
         else:
-            groups.append([int(i)])
+            shared.append([int(i)])
+            groups.append(shared[-1])
     return [np.asarray(g) for g in groups]
 
 
@@ -340,7 +353,7 @@ def duncan_in_basis(omega: Any, Cr: Any, *, count: int | None = None) -> BasisMo
     w2 = omega[keep] ** 2
     Ck = Cr[np.ix_(keep, keep)]
     state = np.block([[np.zeros((m, m)), np.eye(m)], [-np.diag(w2), -Ck]])
-    lam, vec = la.eig(state)
+    lam, vec = la.eig(state, overwrite_a=True)  # the state matrix is ours: no copy
     if not np.all(np.isfinite(lam)):
         raise NumericalError("the Duncan eigenproblem returned non-finite poles")
     lam, eta, signs, a_off, b_off = _normalised_modes(lam, vec, m, count, scale, Ck, None, None, w2)
