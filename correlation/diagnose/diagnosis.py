@@ -74,7 +74,8 @@ def overlap_counts(obs: Any, pred: Any, pairs: Mapping[int, int]) -> np.ndarray:
 
 
 #: A lone test mode whose shape lies this much (squared projection) in the span of the model's
-#: modes near it is a mixture of close model modes (an identification artefact), not a subsystem.
+#: modes near it is a mixture of close model modes (an identification artefact), not a subsystem;
+#: and a subsystem's mode must be this much the model's response to a force at one test DOF.
 MIXTURE_MAC = 0.8
 #: ... and one whose shape lies less than this many standard deviations from that span is no
 #: evidence of a subsystem (3σ), the standard deviation being the identified shape's combined in
@@ -615,11 +616,11 @@ def diagnose(
             mixed = [x for x in found if x["mixture_mac"] >= MIXTURE_MAC]
             vague = [x for x in found if x["mixture_mac"] < MIXTURE_MAC and x["z_shape"] < SUBSYSTEM_Z]
             # a subsystem attached at a point drives the structure through it: its mode must be
-            # the structure's response to a force at a point at least as well as it is a mixture
-            # of the close model modes; the best-located first
+            # the structure's response to a force at a point (as much of its shape as a mixture
+            # must lie in the close modes' span, MIXTURE_MAC); the best-located first
             far = [x for x in found if x["mixture_mac"] < MIXTURE_MAC and x["z_shape"] >= SUBSYSTEM_Z]
-            unforced = [x for x in far if x["force_mac"] <= x["mixture_mac"]]
-            subsystems = sorted([x for x in far if x["force_mac"] > x["mixture_mac"]], key=lambda x: -x["force_mac"])
+            unforced = [x for x in far if x["force_mac"] < MIXTURE_MAC]
+            subsystems = sorted([x for x in far if x["force_mac"] >= MIXTURE_MAC], key=lambda x: -x["force_mac"])
             notes.append(f"test modes with no counterpart in the nominal model (MAC < 0.4 or more than {100 * LONE_DF:.0f} % away), left out of the "
                          "selection: " + ", ".join(f"{obs.frequency[i]:.3f} Hz" for i in lone))
             for x in mixed:
@@ -627,9 +628,9 @@ def diagnose(
                              + ", ".join(f"{f:.2f}" for f in x["mixture_of_hz"]) + f" Hz (its shape {100 * x['mixture_mac']:.0f} % in their span): "
                              "an identification artefact of a dense cluster, not an unmodelled subsystem")
             for x in unforced:
-                notes.append(f"the test mode at {x['frequency_hz']:.3f} Hz matches no model mode, but no force at a test DOF reproduces its shape "
-                             f"(best MAC {x['force_mac']:.2f} at {x['dof']}) better than the close model modes' span does ({x['mixture_mac']:.2f}): "
-                             "an identification artefact rather than an unmodelled subsystem")
+                notes.append(f"the test mode at {x['frequency_hz']:.3f} Hz matches no model mode, but neither a force at a test DOF "
+                             f"(best MAC {x['force_mac']:.2f} at {x['dof']}) nor the close model modes ({x['mixture_mac']:.2f} of its shape in their "
+                             f"span) reproduce {100 * MIXTURE_MAC:.0f} % of its shape: no point-attached subsystem makes it (an identification artefact?)")
             for x in vague:
                 notes.append(f"the test mode at {x['frequency_hz']:.3f} Hz matches no model mode, but its shape is too close to the close model modes' span "
                              f"({x['z_shape']:.1f} standard deviations from it, under {SUBSYSTEM_Z:g}; the σ combines the identified shape's with the model's own "
