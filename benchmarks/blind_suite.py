@@ -1,7 +1,7 @@
 """The blind suite of the gap diagnosis: N blind campaigns, diagnosed and scored against their
 sealed truth (correlation/diagnose/blind.py, docs/diagnosis.md).
 
-    python benchmarks/blind_suite.py [--n 60] [--seed 1] [--campaign FILE] [--scheduler serial|local|ADDRESS] [--workers 2] [--work DIR] [--keep]
+    python benchmarks/blind_suite.py [--n 60] [--seed 1] [--cases I,J,…] [--campaign FILE] [--scheduler serial|local|ADDRESS] [--workers 2] [--work DIR] [--keep]
 
 Each campaign is simulated into DIR (a temporary folder by default), diagnosed by the same
 function as ``modalcorr diagnose`` (which reads only the test folder and the nominal model),
@@ -61,6 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n", type=int, default=60, help="number of campaigns (default 60)")
     ap.add_argument("--campaign", type=Path, default=None, help="base campaign file (default: the shipped lab campaign)")
     ap.add_argument("--seed", type=int, default=1, help="suite seed (default 1)")
+    ap.add_argument("--cases", default=None, help="comma-separated case indices to run instead of 0..N-1 (a subset of a suite)")
     ap.add_argument("--work", type=Path, default=None, help="folder for the simulated campaigns (default a temporary one)")
     ap.add_argument("--keep", action="store_true", help="keep the campaigns and write each diagnosis as JSON beside them")
     ap.add_argument("--scheduler", default="serial", help="serial (default), local (a local Dask cluster) or a scheduler address")
@@ -81,7 +82,8 @@ def main(argv: list[str] | None = None) -> int:
         work = Path(tmp.name)
     work.mkdir(parents=True, exist_ok=True)
     campaign = None if args.campaign is None else str(args.campaign.resolve())
-    tasks = [BlindTask(args.seed, k, str(work), args.keep, campaign=campaign) for k in range(args.n)]
+    indices = [int(k) for k in args.cases.split(",")] if args.cases else list(range(args.n))
+    tasks = [BlindTask(args.seed, k, str(work), args.keep, campaign=campaign) for k in indices]
     scheduler = None if args.scheduler == "serial" else args.scheduler
     scores = []
     mark = {True: "ok", False: "MISS", None: ""}
