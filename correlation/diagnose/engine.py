@@ -394,19 +394,29 @@ class Engine:
         a space forgets them."""
         if space is not None:
             return self._predict(effects, alpha, beta, space=space)
-        key = (tuple((id(c), float(v)) for c, v in effects), float(alpha), float(beta))
+        # the structure's modes are remembered without the test chain's faults, which only
+        # change what the sensors record (a sensor's gain over its range: one structural solve)
+        faults = [(c, v) for c, v in effects if c.changes_outputs_only]
+        structural = [(c, v) for c, v in effects if not c.changes_outputs_only]
+        axes = self.mapping_axes is not None and any(c.type == "sensor_axis" for c, _ in faults)
+        key = (tuple((id(c), float(v)) for c, v in structural), float(alpha), float(beta), axes)
         hit = self._predictions.get(key)
-        if hit is not None and all(a is c for a, (c, _) in zip(hit[1], effects)):
+        if hit is not None and all(a is c for a, (c, _) in zip(hit[1], structural)):
             self._predictions.move_to_end(key)
             self.n_evaluations += 1
-            return hit[0]
-        pred = self._predict(effects, alpha, beta)
-        self._predictions[key] = (pred, tuple(c for c, _ in effects))  # the candidates held: their ids stay theirs
-        if len(self._predictions) > _MEMO:
-            self._predictions.popitem(last=False)
-        return pred
+            pred = hit[0]
+        else:
+            pred = self._predict(structural, alpha, beta, with_axes=axes)
+            self._predictions[key] = (pred, tuple(c for c, _ in structural))  # the candidates held: their ids stay theirs
+            if len(self._predictions) > _MEMO:
+                self._predictions.popitem(last=False)
+        if not faults:
+            return pred
+        return Prediction(pred.poles, pred.shapes, self._recorded(pred.outputs, pred.axes, faults), pred.undamped_frequency, pred.axes)
 
-    def _predict(self, effects: Sequence[tuple[Candidate, float]], alpha: float, beta: float, *, space: Space | None = None) -> Prediction:
+    def _predict(self, effects: Sequence[tuple[Candidate, float]], alpha: float, beta: float, *, space: Space | None = None,
+                 with_axes: bool = False) -> Prediction:
+        """:meth:`predict` solved afresh (``with_axes``: the sensors' other axes too, as a turned sensor needs them)."""
         space, und, D, proportional = self.solve(effects, alpha, beta, space=space)
         f = und.frequency
         lo, hi = self.band_hz
@@ -423,7 +433,7 @@ class Engine:
         if self.mapping_out is not None:
             So = space.at(("out", space.variant.key, self.sensor_dofs), self._selection(space.variant, "out"))
             outs = So @ dm.shapes[:, keep]
-            if self.mapping_axes is not None and any(c.type == "sensor_axis" for c, _ in effects):
+            if self.mapping_axes is not None and (with_axes or any(c.type == "sensor_axis" for c, _ in effects)):
                 Sa = space.at(("axes", space.variant.key), self._selection(space.variant, "axes"))
                 axes = (Sa @ dm.shapes[:, keep]).reshape(len(self.sensor_dofs), 3, keep.size)
         else:

@@ -55,3 +55,25 @@ def test_a_proportional_refit_keeps_the_pairing_it_would_find(lab):
         fresh = residuals(obs, eng._predict(effects, a, b))  # paired again
         assert res.pairs == fresh.pairs
         assert np.allclose(res.vector, fresh.vector, rtol=1e-9, atol=1e-12)
+
+
+def test_a_test_fault_is_the_remembered_structure_as_the_faulty_chain_records_it(lab):
+    # the structure is solved once for every value of a fault of the test chain; each is the
+    # fresh solve with the fault (its participation rows scaled, flipped or turned), the rest shared
+    eng = lab.engine
+    d = lab.candidate("damper:knee_left-hip_left")
+    faults = [lab.candidate("hammer_calibration:hammer")] + [next(c for c in lab.candidates if c.type == t and c.sensor == 1)
+                                                               for t in ("sensor_gain", "sensor_sign", "sensor_axis")]
+    for base in ([], [(d, 2.0)]):
+        plain = eng.predict(base, 0.5, 5e-4)
+        for f in faults:
+            values = (0.8, 1.3) if f.type in ("hammer_calibration", "sensor_gain") else [g for g in f.grid if g != f.null]
+            assert values
+            for v in values:
+                effects = base + [(f, float(v))]
+                got = eng.predict(effects, 0.5, 5e-4)
+                fresh = eng._predict(effects, 0.5, 5e-4)
+                assert np.array_equal(got.poles, fresh.poles) and np.array_equal(got.shapes, fresh.shapes)
+                assert np.array_equal(got.outputs, fresh.outputs) and not np.allclose(got.outputs, plain.outputs)
+                assert (got.axes is None) == (fresh.axes is None)
+                assert np.array_equal(got.shapes, plain.shapes) and np.array_equal(got.outputs[0], plain.outputs[0] * (v if f.type == "hammer_calibration" else 1))
