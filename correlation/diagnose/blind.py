@@ -470,11 +470,12 @@ def _regions_at(model: Any, point: str) -> list[str]:
     return sorted({b.region for b in s.beams if node in b.nodes} | {m.region for m in s.masses if m.node == node})
 
 
-def _with_resonator(model: Any, point: str, mass: float, frequency: float) -> Any:
+def _with_resonator(model: Any, point: str, mass: float, frequency: float, axes: tuple[int, ...] = (1, 2, 3)) -> Any:
     """``model`` with a mass on a flexible stalk at ``point``: a new node at the point, the mass
     on it (with the rotary inertia of a 1 cm-radius body, so that the mass matrix stays
-    positive definite), three translational springs to the point tuned to ``frequency`` (Hz) on
-    a rigid base, the rotations held by stiff springs."""
+    positive definite), translational springs to the point tuned to ``frequency`` (Hz) on a
+    rigid base along ``axes`` (default all three; the others left free), the rotations held by
+    stiff springs."""
     from correlation.fe.assembly import LumpedMass, Spring
 
     from ema import DOF
@@ -484,7 +485,9 @@ def _with_resonator(model: Any, point: str, mass: float, frequency: float) -> An
     new = int(s.node_ids.max()) + 1
     coords = np.vstack([s.coords, s.coords[s.index[node]]])
     k = mass * (2 * math.pi * frequency) ** 2
-    springs = tuple(Spring(DOF(new, d), DOF(node, d), k, region="ool:resonator", name=f"resonator:{d}") for d in (1, 2, 3))
+    springs = tuple(Spring(DOF(new, d), DOF(node, d), k, region="ool:resonator", name=f"resonator:{d}") for d in axes)
+    # the translations not on ``axes`` left free (a spring 10⁻⁴ as stiff: below every band)
+    springs += tuple(Spring(DOF(new, d), DOF(node, d), 1e-4 * k, region="ool:resonator", name=f"resonator:{d}") for d in (1, 2, 3) if d not in axes)
     # the rotations of the new node held by stiff springs to the point (a point mass has no inertia)
     springs += tuple(Spring(DOF(new, d), DOF(node, d), 1e6, region="ool:resonator", name=f"resonator:{d}") for d in (4, 5, 6))
     structure = replace(s, node_ids=np.append(s.node_ids, new), coords=coords, springs=s.springs + springs,

@@ -42,6 +42,7 @@ from .localize import Localization, frf_errors, localize, mode_table
 from .observations import NoiseModel, Observations, observations_from_model
 from .residuals import pair_prediction, residuals
 from .stepwise import Selection, SelectionSettings, select_effects, sensitivity_aliases, sensitivity_vectors
+from .subsystem import fit_resonator
 
 __all__ = ["Diagnosis", "diagnose", "diagnose_folder", "diagnose_test", "overlap_counts", "gap_summary", "MIN_MODES", "MIN_DOFS"]
 
@@ -145,6 +146,7 @@ def lone_modes(engine: Engine, obs: Observations, lone: Sequence[int], candidate
             part = min(holding, key=lambda p: len(leaves_of[p]))
             for n in leaf_nodes[leaf]:
                 region_of.setdefault(n, part)
+    total = s.total_mass()
     out = []
     for i in lone:
         moves = int(np.argmax(np.abs(obs.shapes[:, i])))
@@ -170,10 +172,17 @@ def lone_modes(engine: Engine, obs: Observations, lone: Sequence[int], candidate
         # with the model's own shape error in the cluster
         err = cluster_shape_error(obs, pred, pairs or {}, close)
         z = math.sqrt(max(1.0 - mix, 0.0)) / math.sqrt(float(obs.shape_sigma[i]) ** 2 + err)
+        # the simplest subsystem that makes it: a mass on a spring at that DOF (its mass, frequency)
+        omega, zeta = 2 * math.pi * float(f), float(obs.damping[i])
+        resonator = fit_resonator(pred, k, omega * complex(-zeta, math.sqrt(max(1.0 - zeta**2, 0.0))), obs.raw_shapes[:, i],
+                                  None if obs.participation is None else obs.participation[:, i], total_mass=total,
+                                  left_out=engine.left_out(k, float(np.max(pred.undamped_frequency)), float(f)))
         out.append({"frequency_hz": float(f), "damping_ratio": float(obs.damping[i]), "dof": str(obs.dofs[k]), "force_mac": float(fit[k]),
                     "moves_most_at": str(obs.dofs[moves]), "point": point,
                     "region": region, "mixture_mac": mix, "mixture_of_hz": [float(x) for x in pred.frequency[close]], "z_shape": z,
-                    "cluster_shape_error": err, "fit": None})
+                    "cluster_shape_error": err, "resonator": resonator,
+                    "fit": None if resonator is None else (f"{resonator['mass_kg']:.3g} kg on a spring tuned to {resonator['frequency_hz']:.3g} Hz "
+                                                           f"(ζ {100 * resonator['damping_ratio']:.2g} %) at {obs.dofs[k]}")})
     return out
 
 

@@ -47,6 +47,8 @@ from .residuals import Prediction
 __all__ = ["Engine", "model_fingerprint", "RITZ_TOLERANCE"]
 
 _TWO_PI = 2.0 * math.pi
+#: Below this (Hz) a mode of the sparse model is a free rigid-body mode (no spring holds it).
+RIGID_HZ = 1e-3
 #: The reference rotational stiffness (N·m/rad) at which a joint variant's modes are solved, and
 #: the soft one whose exact modes are added to its Ritz spaces.
 _JOINT_REFERENCE = 3.0e3
@@ -492,3 +494,31 @@ class Engine:
         fr = und.frequency[: fe.size]
         sel = (fe > 0.02) & (fe <= 1.3 * self.band_hz[1])
         return float(np.max(np.abs(fr[sel] - fe[sel]) / fe[sel])) if sel.any() else 0.0
+
+    def left_out(self, d: int, f_max: float, f_ref: float) -> dict[str, np.ndarray]:
+        """What a band's prediction leaves out of the nominal model's receptance for a unit force
+        at test DOF ``d``: the residual flexibility of the modes above ``f_max`` (Hz) at the test
+        DOFs and the sensors (``static_test``, ``static_out``) — the sparse model's undamped
+        receptance ``(K₀ − ω²M₀)⁻¹`` at ``f_ref`` (Hz, between the modes) less the sum of its
+        undamped modes up to ``f_max``, ``Σ ϕϕᵀ/(ω_r² − ω²)``: a constant in the band well below
+        the modes it stands for — and the free rigid-body modes a prediction drops (ω_r = 0),
+        whose receptance ``ϕϕᵀ/s²`` is not constant: their shapes at the test DOFs, the sensors
+        and at ``d`` (``rigid_test``, ``rigid_out``, ``rigid_d``)."""
+        import scipy.sparse.linalg as spla
+
+        from ema.errors import NumericalError
+
+        variant = self.variant(())
+        test, out = self._selection(variant, "test"), self._selection(variant, "out")
+        w2_ref = (_TWO_PI * float(f_ref)) ** 2
+        x = spla.spsolve((variant.K0 - w2_ref * variant.M0).tocsc(), np.asarray(test[int(d)].todense()).ravel())
+        w2 = np.asarray(variant.omega2, dtype=float)
+        low = np.flatnonzero(w2 <= (_TWO_PI * float(f_max)) ** 2 * (1 + 1e-9))
+        if low.size == w2.size:
+            raise NumericalError(f"the variant's {w2.size} modes do not reach past {f_max:g} Hz: no residual flexibility above it")
+        phi = np.asarray(variant.phi)
+        ft, fo = np.asarray(test @ phi), np.asarray(out @ phi)
+        weights = ft[int(d), low] / (w2[low] - w2_ref)
+        rigid = np.flatnonzero(w2 < (_TWO_PI * RIGID_HZ) ** 2)
+        return {"static_test": np.asarray(test @ x).ravel() - ft[:, low] @ weights, "static_out": np.asarray(out @ x).ravel() - fo[:, low] @ weights,
+                "rigid_test": ft[:, rigid], "rigid_out": fo[:, rigid], "rigid_d": ft[int(d), rigid]}

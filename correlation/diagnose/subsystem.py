@@ -1,0 +1,104 @@
+"""The simplest subsystem that makes a lone test mode: a mass on a spring (and a damper) at one
+test DOF of the structure (docs/diagnosis.md, "Test modes without a counterpart").
+
+A single-DOF resonator (mass ``m``, stiffness ``k``, damping ``c``) attached at DOF ``d`` adds
+the dynamic stiffness ``Z(s) = m s² a/(s² + a)``, ``a = (c s + k)/m = ω_a² + 2ζ_a ω_a s``, to the
+structure's receptance ``H(s)`` (the model's complex modes, ``ψᵀAψ = 1``). The coupled
+receptance is the rank-one update ``H − H_{:d} Z H_{d:}/(1 + Z H_dd)`` (Sherman–Morrison), so
+a coupled pole ``λ`` solves ``1 + Z(λ) H_dd(λ) = 0`` and its residues are
+``κ² H_{:d}(λ) H_{d:}(λ)`` with ``κ² = 1/(Z'(λ) H_dd(λ)² − H_dd'(λ))``. The modes above the
+prediction's band enter ``H`` as their residual flexibility (a constant), the free rigid-body
+modes a prediction drops as ``ϕϕᵀ/s²``.
+
+For the identified pole ``λ`` the equation fixes ``a`` for every mass,
+``1/a = −m H_dd(λ) − 1/λ²``, hence ``ω_a²`` and ``2ζ_a ω_a`` (``a`` is real-linear in
+``λ``); the mass is the one whose residue scale ``|κ²|`` equals the identified residues'
+(the least-squares scale of the test's residues ``L ⊗ ψ`` on ``H_{o d} H_{i d}``). A resonator
+needs ``ω_a² > 0`` and ``ζ_a ≥ 0``: where no mass gives that, none is reported.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from scipy.optimize import brentq
+
+__all__ = ["fit_resonator"]
+
+#: The masses searched, as a fraction of the structure's mass.
+MASS_RANGE = (1e-5, 1.0)
+
+
+def _receptance(psi_rows: np.ndarray, psi_d: np.ndarray, lam: np.ndarray, s: complex) -> tuple[np.ndarray, np.ndarray]:
+    """``H_{:d}(s)`` and ``H'_{:d}(s)`` of the rows ``psi_rows`` for a force at the DOF whose
+    shapes are ``psi_d`` (complex modes and their conjugates)."""
+    w = psi_d[None, :] * psi_rows
+    wc = np.conj(psi_d)[None, :] * np.conj(psi_rows)
+    h = w @ (1.0 / (s - lam)) + wc @ (1.0 / (s - np.conj(lam)))
+    dh = -(w @ (1.0 / (s - lam) ** 2) + wc @ (1.0 / (s - np.conj(lam)) ** 2))
+    return h, dh
+
+
+def _resonator(m: float, s: complex, h_dd: complex, dh_dd: complex) -> tuple[float, float, complex]:
+    """``ω_a²``, ``2ζ_a ω_a`` and the residue scale ``κ²`` of the resonator of mass ``m`` that
+    puts a coupled pole at ``s``."""
+    a = 1.0 / (-m * h_dd - 1.0 / s**2)
+    q = a.imag / s.imag
+    p = a.real - q * s.real
+    dz = m * (2 * s * a**2 + s**4 * q) / (s**2 + a) ** 2
+    return float(p), float(q), 1.0 / (dz * h_dd**2 - dh_dd)
+
+
+def fit_resonator(pred: Any, d: int, pole: complex, shape: np.ndarray, participation: np.ndarray | None, *, total_mass: float,
+                  left_out: dict[str, np.ndarray] | None = None) -> dict[str, Any] | None:
+    """The mass on a spring at test DOF ``d`` (index into ``pred.shapes``' rows) that makes the
+    identified mode ``pole`` (rad/s, upper half plane) with residues ``participation ⊗ shape``
+    (sensors × test DOFs; the scale the identification gives, as the diagnosis' participation
+    residual compares it). ``{"mass_kg", "frequency_hz", "damping_ratio", "residue_fit"}``
+    (``residue_fit``: the share of the identified residues the resonator's reproduce, 1 − the
+    relative squared error), or None when no physical resonator makes the pole (or the
+    participation, hence the scale, is unknown). ``left_out``: what the prediction leaves out
+    of the model's receptance for a force at ``d`` (:meth:`Engine.left_out`: the residual
+    flexibility of the modes above its band, the free rigid-body modes), added to it.
+    """
+    s = complex(pole)
+    if participation is None or s.imag <= 0:
+        return None
+    lam = np.asarray(pred.poles)
+    psi_d = np.asarray(pred.shapes)[d]
+    h_i, dh_i = _receptance(np.asarray(pred.shapes), psi_d, lam, s)
+    h_o, _ = _receptance(np.asarray(pred.outputs), psi_d, lam, s)
+    if left_out is not None:
+        rigid = left_out["rigid_d"] / s**2
+        h_i = h_i + left_out["static_test"] + left_out["rigid_test"] @ rigid
+        h_o = h_o + left_out["static_out"] + left_out["rigid_out"] @ rigid
+        dh_i = dh_i - 2.0 / s * (left_out["rigid_test"] @ rigid)
+    h_dd, dh_dd = complex(h_i[d]), complex(dh_i[d])
+    basis = np.outer(h_o, h_i)
+    measured = np.outer(np.asarray(participation), np.asarray(shape))
+    scale = complex(np.vdot(basis, measured) / np.vdot(basis, basis).real)
+    fit = 1.0 - float(np.linalg.norm(measured - scale * basis) ** 2 / np.linalg.norm(measured) ** 2)
+
+    def physical(m: float) -> bool:
+        p, q, _ = _resonator(m, s, h_dd, dh_dd)
+        return p > 0 and q >= 0
+
+    def gap(log_m: float) -> float:
+        return math.log(abs(_resonator(math.exp(log_m), s, h_dd, dh_dd)[2])) - math.log(abs(scale))
+
+    grid = np.linspace(math.log(MASS_RANGE[0] * total_mass), math.log(MASS_RANGE[1] * total_mass), 121)
+    values = np.array([gap(g) for g in grid])
+    roots = []
+    for a, b, va, vb in zip(grid[:-1], grid[1:], values[:-1], values[1:]):
+        if np.isfinite(va) and np.isfinite(vb) and va * vb <= 0:
+            m = math.exp(brentq(gap, a, b, xtol=1e-10))
+            if physical(m):
+                roots.append(m)
+    if not roots:
+        return None
+    # the lightest resonator that makes the pole with the identified scale
+    m = min(roots)
+    p, q, _ = _resonator(m, s, h_dd, dh_dd)
+    return {"mass_kg": m, "frequency_hz": math.sqrt(p) / (2 * math.pi), "damping_ratio": q / (2 * math.sqrt(p)), "residue_fit": fit}
