@@ -20,7 +20,9 @@ in the model file, or made from its parts), so that nothing here names a part of
 - ``out_of_library`` (4): what no candidate is — ``dimension`` (a dimension of the model file
   changed by 2–20 %, from its ``[diagnosis.blind] dimensions``), ``resonator`` (a mass on a
   flexible stalk at a named point: an extra node), ``partial`` (the stiffness of half of one
-  region's elements), ``material`` (the modulus of one material, wherever it is used).
+  region's elements), ``material`` (the modulus of one material, wherever it is used; not a
+  material that is all of one library target's elements — the springs' wire, the wheels'
+  rubber —, whose modulus is that candidate's stiffness: a truth in the library).
 
 **Sizes, from noticeable to large.** A structural effect's size is drawn as the gap it opens on
 the most-affected model mode above three spectral lines: log-uniform 0.5–30 % (Table 1 of the
@@ -311,9 +313,20 @@ class Generator:
     def _draw_material(self, rng: np.random.Generator, alpha: float, beta: float) -> dict[str, Any] | None:
         mats = sorted({_material_name(b.material) for b in self.nominal.structure.beams})
         name = str(rng.choice(mats))
+        beams = self.nominal.structure.beams
+        where = sorted({b.region for b in beams if _material_name(b.material) == name})
+        if self._in_library(where) and all(_material_name(b.material) == name for b in beams if b.region in where):
+            # the material is all of some library target's elements (the springs' wire is all
+            # springs): its modulus is that candidate's stiffness, a truth in the library
+            return None
         model = _material_region(self.nominal, name)
-        where = sorted({b.region for b in self.nominal.structure.beams if _material_name(b.material) == name})
         return self._sized_region(rng, model, "material", alpha, beta, {"material": name, "where": where})
+
+    def _in_library(self, regions: Sequence[str]) -> bool:
+        """Whether a stiffness candidate of the library acts on exactly these (leaf) regions."""
+        s = self.nominal.structure
+        leaves = set(regions)
+        return any(c.type == "stiffness" and set(s.expand_region(c.target)) == leaves for c in self.candidates)
 
     def _sized_region(self, rng: np.random.Generator, model: Any, kind: str, alpha: float, beta: float, info: dict[str, Any]) -> dict[str, Any] | None:
         from .library import Candidate
