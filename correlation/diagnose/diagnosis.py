@@ -32,7 +32,7 @@ import numpy as np
 
 from correlation.distributed import dask_client
 from ema import DOF, ModalModel
-from ema.errors import InputError
+from ema.errors import InputError, NumericalError
 
 from .engine import Engine
 from .fit import Fit, fit_effects
@@ -174,9 +174,13 @@ def lone_modes(engine: Engine, obs: Observations, lone: Sequence[int], candidate
         z = math.sqrt(max(1.0 - mix, 0.0)) / math.sqrt(float(obs.shape_sigma[i]) ** 2 + err)
         # the simplest subsystem that makes it: a mass on a spring at that DOF (its mass, frequency)
         omega, zeta = 2 * math.pi * float(f), float(obs.damping[i])
-        resonator = fit_resonator(pred, k, omega * complex(-zeta, math.sqrt(max(1.0 - zeta**2, 0.0))), obs.raw_shapes[:, i],
-                                  None if obs.participation is None else obs.participation[:, i], total_mass=total,
-                                  left_out=engine.left_out(k, float(np.max(pred.undamped_frequency)), float(f)))
+        try:
+            left = engine.left_out(k, float(np.max(pred.undamped_frequency)), float(f))
+        except NumericalError:  # the sparse model's modes do not reach past the band: no fit
+            left = None
+        resonator = None if left is None else fit_resonator(
+            pred, k, omega * complex(-zeta, math.sqrt(max(1.0 - zeta**2, 0.0))), obs.raw_shapes[:, i],
+            None if obs.participation is None else obs.participation[:, i], total_mass=total, left_out=left)
         out.append({"frequency_hz": float(f), "damping_ratio": float(obs.damping[i]), "dof": str(obs.dofs[k]), "force_mac": float(fit[k]),
                     "moves_most_at": str(obs.dofs[moves]), "point": point,
                     "region": region, "mixture_mac": mix, "mixture_of_hz": [float(x) for x in pred.frequency[close]], "z_shape": z,

@@ -116,3 +116,18 @@ def test_no_resonator_where_none_makes_the_pole():
     unstable = complex(abs(lam[0]) * 0.01, lam[0].imag)  # growing: no passive resonator makes it
     assert fit_resonator(structure, 0, unstable, psi[:1, 0], psi[:1, 0], total_mass=M) is None
     assert fit_resonator(structure, 0, lam[0], psi[:1, 0], None, total_mass=M) is None  # no scale
+
+
+def test_without_the_modes_past_the_band_the_subsystem_is_located_but_not_sized(lab, monkeypatch):
+    """A sparse model whose computed modes stop inside the band leaves no residual flexibility to
+    add (``Engine.left_out`` raises): the subsystem is still located, its resonator not fitted,
+    and the diagnosis goes on."""
+    from ema.errors import NumericalError
+
+    def short(*_args, **_kw):
+        raise NumericalError("the variant's modes do not reach past the band")
+
+    monkeypatch.setattr(lab.engine, "left_out", short)
+    found = _lone_modes(lab, axes=(1,))
+    best = max(found, key=lambda x: x["force_mac"])
+    assert best["point"] == "hammer_11" and best["resonator"] is None and best["fit"] is None
