@@ -33,6 +33,7 @@ import numpy as np
 from correlation.distributed import dask_client
 from ema import DOF, ModalModel
 from ema.errors import InputError, NumericalError
+from ema.synthesis import pole_residue_frf
 
 from .engine import Engine
 from .fit import Fit, fit_effects
@@ -114,9 +115,10 @@ def cluster_shape_error(obs: Observations, pred: Any, pairs: Mapping[int, int], 
 
 def receptance_columns(pred: Any, omega: float) -> np.ndarray:
     """The model's receptance at the test DOFs for a force at each test DOF, ``H(iω)`` (columns),
-    from its complex modes (``ψᵀAψ = 1``): ``Σ_j ψ_j ψ_jᵀ/(iω − λ_j) + c.c.``."""
-    psi, lam = pred.shapes, pred.poles
-    return (psi / (1j * omega - lam)[None, :]) @ psi.T + (psi.conj() / (1j * omega - lam.conj())[None, :]) @ psi.conj().T
+    from its complex modes (``ψᵀAψ = 1``): ``Σ_j ψ_j ψ_jᵀ/(iω − λ_j) + c.c.``
+    (:func:`ema.synthesis.pole_residue_frf`)."""
+    psi = np.asarray(pred.shapes)
+    return pole_residue_frf([1j * omega], pred.poles, psi[:, None, :] * psi[None, :, :])[:, :, 0]
 
 
 def lone_modes(engine: Engine, obs: Observations, lone: Sequence[int], candidates: Sequence[Candidate], pred: Any,

@@ -25,19 +25,26 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
+from ema.synthesis import pole_factors, pole_residue_frf
+
 __all__ = ["fit_resonator"]
 
 #: The masses searched, as a fraction of the structure's mass.
 MASS_RANGE = (1e-5, 1.0)
 
 
-def _receptance(psi_rows: np.ndarray, psi_d: np.ndarray, lam: np.ndarray, s: complex) -> tuple[np.ndarray, np.ndarray]:
+def _receptance(psi_rows: np.ndarray, psi_d: np.ndarray, lam: np.ndarray, s: complex, *, lower: np.ndarray | None = None,
+                upper: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``H_{:d}(s)`` and ``H'_{:d}(s)`` of the rows ``psi_rows`` for a force at the DOF whose
-    shapes are ``psi_d`` (complex modes and their conjugates)."""
-    w = psi_d[None, :] * psi_rows
-    wc = np.conj(psi_d)[None, :] * np.conj(psi_rows)
-    h = w @ (1.0 / (s - lam)) + wc @ (1.0 / (s - np.conj(lam)))
-    dh = -(w @ (1.0 / (s - lam) ** 2) + wc @ (1.0 / (s - np.conj(lam)) ** 2))
+    shapes are ``psi_d``: the pole–residue sum (:func:`ema.synthesis.pole_residue_frf`, residues
+    ``ψ ψ_d``) with the left-out modes as its ``lower`` (``1/s²``) and ``upper`` terms."""
+    residues = (psi_rows * psi_d[None, :])[:, None, :]
+    h = pole_residue_frf([s], lam, residues, lower=None if lower is None else np.asarray(lower)[:, None],
+                         upper=None if upper is None else np.asarray(upper)[:, None])[:, 0, 0]
+    g, gc = pole_factors(np.array([s]), lam)
+    dh = -(residues[:, 0, :] @ g[0] ** 2 + residues[:, 0, :].conj() @ gc[0] ** 2)
+    if lower is not None:
+        dh = dh - 2.0 * np.asarray(lower) / s**3
     return h, dh
 
 
@@ -68,13 +75,12 @@ def fit_resonator(pred: Any, d: int, pole: complex, shape: np.ndarray, participa
         return None
     lam = np.asarray(pred.poles)
     psi_d = np.asarray(pred.shapes)[d]
-    h_i, dh_i = _receptance(np.asarray(pred.shapes), psi_d, lam, s)
-    h_o, _ = _receptance(np.asarray(pred.outputs), psi_d, lam, s)
+    lower_i = lower_o = upper_i = upper_o = None
     if left_out is not None:
-        rigid = left_out["rigid_d"] / s**2
-        h_i = h_i + left_out["static_test"] + left_out["rigid_test"] @ rigid
-        h_o = h_o + left_out["static_out"] + left_out["rigid_out"] @ rigid
-        dh_i = dh_i - 2.0 / s * (left_out["rigid_test"] @ rigid)
+        lower_i, lower_o = left_out["rigid_test"] @ left_out["rigid_d"], left_out["rigid_out"] @ left_out["rigid_d"]
+        upper_i, upper_o = left_out["static_test"], left_out["static_out"]
+    h_i, dh_i = _receptance(np.asarray(pred.shapes), psi_d, lam, s, lower=lower_i, upper=upper_i)
+    h_o, _ = _receptance(np.asarray(pred.outputs), psi_d, lam, s, lower=lower_o, upper=upper_o)
     h_dd, dh_dd = complex(h_i[d]), complex(dh_i[d])
     basis = np.outer(h_o, h_i)
     measured = np.outer(np.asarray(participation), np.asarray(shape))
