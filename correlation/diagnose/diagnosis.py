@@ -300,7 +300,9 @@ class Diagnosis:
     def effects(self) -> list[dict[str, Any]]:
         """Every candidate with its score: the final model's effects first (in the order chosen,
         with their values re-fitted together; ``role`` "selected", or "nearest" when the gap
-        stays unexplained), then the effects the backward check took out (role "removed"), then
+        stays unexplained; a group that stands for selected members, :func:`.stepwise.merge_members`,
+        carries ``merged_from``, ``split_gain`` and ``split_needed``, its members the role "merged
+        into …"), then the effects the backward check took out (role "removed"), then
         the first step's ranking of every candidate alone by log-evidence gain over the nominal
         (role "candidate")."""
         sel = self.selection
@@ -309,12 +311,18 @@ class Diagnosis:
         joint = {n for g in self.not_identifiable() for n in g["effects"]}
         explained = self.verdict == "explained"
         removed = {name: cost for name, cost, _ in sel.removed}
+        merged_into = {n: m for m in sel.merged for n, _ in m.members}
         for s_i, step in enumerate(sel.steps):
             if not step.accepted:
                 break
             fit = step.chosen
             name = fit.names[-1]
-            if name in final_names:
+            if name in merged_into:
+                m = merged_into[name]
+                row = _effect_row(fit, len(fit.effects) - 1, step.gain, step.base, s_i + 1, False,
+                                  f"merged into {m.group} (the members fitted apart: splitting gains {m.split_gain:.1f}, it needs {m.needed:.1f})")
+                row.update(value=float(dict(m.members)[name]))
+            elif name in final_names:
                 role = "selected" if explained else "nearest (the gap stays unexplained)"
                 row = _effect_row(fit, len(fit.effects) - 1, step.gain, step.base, s_i + 1, explained, role)
                 k = final_names.index(name)
@@ -325,6 +333,15 @@ class Diagnosis:
             else:
                 row = _effect_row(fit, len(fit.effects) - 1, step.gain, step.base, s_i + 1, False,
                                   f"removed by the backward check (its removal cost {removed.get(name, float('nan')):.1f})")
+            rows.append(row)
+        for m in sel.merged:
+            # the group in its members' place: its evidence gain is what taking it out of the final model costs
+            k = final_names.index(m.group)
+            c, v = sel.final.effects[k]
+            role = "selected" if explained else "nearest (the gap stays unexplained)"
+            row = _effect_row(sel.final, k, m.gain, sel.null, m.step, explained, role)
+            row.update(identifiable=m.group not in joint, merged_from=[{"name": n, "value": float(x)} for n, x in m.members],
+                       split_gain=float(m.split_gain), split_needed=float(m.needed))
             rows.append(row)
         rows.sort(key=lambda r: (not r["role"].startswith(("selected", "nearest")), r["step"]))
         if sel.steps:
@@ -368,6 +385,8 @@ class Diagnosis:
                          "steps": [{"step": k + 1, "best": st.chosen.names[-1], "gain": st.gain, "needed": st.needed, "accepted": st.accepted,
                                     "reason": st.reason} for k, st in enumerate(sel.steps)],
                          "removed": [{"name": n, "cost": c, "needed": t} for n, c, t in sel.removed],
+                         "merged": [{"group": m.group, "members": [{"name": n, "value": v} for n, v in m.members], "split_gain": m.split_gain,
+                                     "needed": m.needed, "gain": m.gain} for m in sel.merged],
                          "failed_fits": [{"name": n, "error": e} for n, e in sel.failures]},
             "identification": _jsonable(dict(self.identification)),
             "timings_s": dict(self.timings),
@@ -427,6 +446,11 @@ class Diagnosis:
                                  "the test cannot say which of the two it is.")
         if faults:
             lines += ["", "The test, not the model: " + "; ".join(e["meaning"] for e in faults) + "."]
+        for e in final:
+            if e.get("merged_from"):
+                lines.append(f"Found at the group level: {e['meaning']}, in place of " + " and ".join(
+                    f"{m['name']} at {m['value']:.4g}" for m in e["merged_from"]) + f" fitted apart (splitting gains {e['split_gain']:.1f} of log "
+                    f"evidence, {e['split_needed']:.1f} needed: the test does not say the members differ).")
         for e in eff:
             if e["role"].startswith("removed"):
                 lines.append(f"Taken out by the backward check: {e['description']} (the other effects explain what it did).")

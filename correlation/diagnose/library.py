@@ -73,6 +73,8 @@ __all__ = [
     "default_library",
     "chain_candidates",
     "mirror_pairs",
+    "MERGEABLE_TYPES",
+    "acts_on",
 ]
 
 #: Structural candidate types (a change of the model), in the order tables list them.
@@ -80,6 +82,9 @@ STRUCTURAL_TYPES: tuple[str, ...] = ("stiffness", "mass", "joint", "spires", "ad
 #: Faults of the test chain (the model is right, the test is not).
 TEST_TYPES: tuple[str, ...] = ("hammer_calibration", "sensor_gain", "sensor_sign", "sensor_axis", "sensor_mass")
 EFFECT_TYPES: tuple[str, ...] = STRUCTURAL_TYPES + TEST_TYPES
+#: The types whose candidates act on parts that a coarser candidate of the same type may hold
+#: all of (a group's regions, a set's joints or springs): members that can be merged into it.
+MERGEABLE_TYPES: tuple[str, ...] = ("stiffness", "mass", "region_damping", "joint", "spires")
 #: Levels, coarse to fine, and the test chain.
 LEVELS: tuple[str, ...] = ("structure", "group", "region", "point", "test")
 #: The target name of the whole structure.
@@ -473,6 +478,19 @@ def default_library(model: Any) -> tuple[Candidate, ...]:
             if p:
                 out.append(_candidate("damper", p, points=(p,), directions=(1, 2, 3), level="point", description=f"a viscous damper to ground at {p}"))
     return _dedupe(m, out)
+
+
+def acts_on(model: Any, cand: Candidate) -> frozenset[str]:
+    """What ``cand`` changes, as the finest parts of the model: the leaf regions of a stiffness,
+    mass or damping candidate (its groups and sets expanded), the joints or springs of a joint
+    or spires candidate; empty for the other types (a point, the test chain). A candidate whose
+    parts are the union of others' is their group (:data:`MERGEABLE_TYPES`)."""
+    if cand.type in ("stiffness", "mass", "region_damping"):
+        s = model.structure
+        return frozenset(l for m in cand.members for l in s.expand_region(m))
+    if cand.type in ("joint", "spires"):
+        return frozenset(cand.members)
+    return frozenset()
 
 
 def _point_at(model: Any, node: int) -> str | None:

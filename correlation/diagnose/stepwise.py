@@ -21,8 +21,23 @@ when a group and one of its members explain the gap alike, the group (a level wi
 candidates) wins, and a member is added afterwards only where the evidence says the members
 differ (its own gain beside the group's effect).
 
+**Groups after the selection** (:func:`merge_members`). The forward steps can still end on
+members: the group was not among the first step's fits (its coarse screen ranked it low), or
+noise let one side alone buy more than the group, after which the group cannot enter beside a
+member that shares its parts (one joint twice). So once the steps and the backward check end,
+every group of the library that holds selected effects of its type as its members (one hip's
+joint, or both ankles'; model-file groups, sets and mirror pairs alike, :func:`.library.acts_on`)
+is fitted in their place, one parameter for n, with the same priors, and the members stay only
+if the posterior odds say so: splitting must gain ``Σ needed[member] − needed[group]`` of log
+evidence (about one entry for two members, about nothing for one — the better of the two).
+Seed 21's case 40 (both hips' joints at 5542 N·m/rad, the group not screened in) was one hip at
+2719; it is now the group at 5458.
+
 **Stepwise selection.** Starting from the null model, every remaining candidate is added in turn
-and fitted together with the effects already chosen (and α, β). A fit that ends on its prior's
+and fitted together with the effects already chosen (and α, β) — at the first step those a
+coarse screen finds most promising, plus the best few of every level (the prior is shared among
+the levels, so is the first step's fitting: :func:`screened_pool`; a sensor's mass whose coarse
+grid rotates a close pair of modes off their pairing was ranked 36th of 76 and never fitted). A fit that ends on its prior's
 bound is not accepted (an implausibly large effect: a sign of something outside the library),
 nor one that ends at its null (its predictions within one standard deviation per mode of the
 model without it: a rigid "flexible joint", a zero damper). At most ``max_effects`` effects.
@@ -58,13 +73,14 @@ from ema.threads import serial_blas
 from .engine import RITZ_TOLERANCE, Engine
 from .fit import SCALE_TYPES as _SCALES
 from .fit import SCHEDULE, Fit, fit_effects, profile_gain, profiled
-from .library import Candidate
+from .library import LEVELS, MERGEABLE_TYPES, Candidate, acts_on
 from .localize import channel_gains
 from .observations import Observations
 from .residuals import pair_prediction, residuals
 
 __all__ = ["SelectionSettings", "Step", "Selection", "select_effects", "prediction_distance", "score_test", "profile_gain", "goodness_of_fit",
-           "sensitivity_vectors", "sensitivity_aliases", "prior_log_odds", "backward_check", "NUMERICAL_FAILURES"]
+           "sensitivity_vectors", "sensitivity_aliases", "prior_log_odds", "backward_check", "Merge", "merge_members",
+           "screened_pool", "NUMERICAL_FAILURES"]
 
 #: The failures of a candidate's fit that leave the candidate out (said in the notes): numerical
 #: trouble only — anything else is a bug and surfaces.
@@ -107,9 +123,13 @@ class SelectionSettings:
         misfit reductions at the current model — the larger of a coarse grid over their range
         (:func:`profile_gain`, for large changes) and the score test (:func:`score_test`, for
         small ones) — and as many of the best of the first step are fitted; at the first step
-        the ``first_screen`` best by the same screen (0: every candidate).
+        the ``first_screen`` best by the same screen (0: every candidate), and at the first
+        step also the ``per_level`` best of each level (:func:`screened_pool`).
     backward
         Run the backward check (see the module notes).
+    merge
+        Report selected members of a group as the group unless the evidence says they differ
+        (:func:`merge_members`).
     """
 
     odds: float = 20.0
@@ -123,7 +143,9 @@ class SelectionSettings:
     screen: int = 6
     first_screen: int = 24
     refine: int = 3
+    per_level: int = 3
     backward: bool = True
+    merge: bool = True
 
     def entry(self, prior_log_odds: float) -> float:
         """The log-evidence gain a candidate with these prior log odds needs."""
@@ -164,6 +186,21 @@ class Step:
 
 
 @dataclass(frozen=True, eq=False)
+class Merge:
+    """Selected members of one group reported as the group (:func:`merge_members`): ``members``
+    with their values fitted apart, the log evidence splitting the group into them gains
+    (``split_gain``) and what the split needed (``needed``), the group's evidence gain in the
+    final model (``gain``: what taking it out costs) and the step its first member entered."""
+
+    group: str
+    members: tuple[tuple[str, float], ...]
+    split_gain: float
+    needed: float
+    gain: float
+    step: int
+
+
+@dataclass(frozen=True, eq=False)
 class Selection:
     """The outcome of :func:`select_effects`.
 
@@ -187,6 +224,8 @@ class Selection:
         Effects the backward check took out, ``(name, evidence its removal cost, needed)``.
     failures
         Candidates whose fit failed numerically, ``(name, error text)``.
+    merged
+        Members reported as their group (:func:`merge_members`).
     """
 
     null: Fit
@@ -202,6 +241,7 @@ class Selection:
     removed: tuple[tuple[str, float, float], ...] = ()
     failures: tuple[tuple[str, str], ...] = ()
     needed: Mapping[str, float] = field(default_factory=dict)
+    merged: tuple[Merge, ...] = ()
 
     @property
     def selected(self) -> tuple[tuple[Candidate, float], ...]:
@@ -355,6 +395,107 @@ def backward_check(engine: Engine, obs: Observations, fit: Fit, needed: Mapping[
 
 
 
+def _merge_options(model: Any, fit: Fit, candidates: Sequence[Candidate]) -> list[tuple[Candidate, list[int]]]:
+    """The coarser candidates of the library that could stand for some of ``fit``'s effects:
+    ``(group, indices)`` where the effects ``indices`` are every selected effect of the group's
+    type that acts on part of it — each a proper, disjoint part, each at a finer level — and no
+    other selected effect of that type overlaps it."""
+    chosen = set(fit.names)
+    parts = [acts_on(model, c) for c in fit.candidates]
+    rank = {lv: k for k, lv in enumerate(LEVELS)}
+    out = []
+    for g in candidates:
+        if g.type not in MERGEABLE_TYPES or g.name in chosen:
+            continue
+        whole = acts_on(model, g)
+        same = [k for k, c in enumerate(fit.candidates) if c.type == g.type and parts[k] & whole]
+        idx = [k for k in same if parts[k] < whole and rank[fit.candidates[k].level] > rank[g.level]]
+        if not idx or len(idx) < len(same):
+            continue
+        if sum(len(parts[k]) for k in idx) == len(frozenset().union(*(parts[k] for k in idx))):
+            out.append((g, idx))
+    return out
+
+
+def merge_members(engine: Engine, obs: Observations, fit: Fit, candidates: Sequence[Candidate], needed: Mapping[str, float], *,
+                  modes: Sequence[int] | None = None, steps: Mapping[str, int] | None = None,
+                  progress: Callable[[str], None] | None = None) -> tuple[Fit, tuple[Merge, ...]]:
+    """Coarse to fine, after the selection: each group of the library that holds selected
+    effects of its type as its members (one ankle's joint, or both; one lower module, or both)
+    is fitted in their place (one parameter for n) with the same priors, and the members stay
+    only if the evidence says so — by the posterior odds the forward steps rank rivals with:
+    splitting the group must gain at least the members' entries less the group's
+    (``Σ needed[member] − needed[group]``; for two members about one entry, for one member
+    about nothing: the better of the two). The forward steps can end on members when the group
+    was not fitted at the first step (its screen ranked it low) or when noise lets one side alone
+    buy more than the group, after which the group, sharing their parts, cannot enter: one hip's
+    joint at half the stiffness reads as both hips', and two ankles fitted apart differ by their
+    noise. Repeats while a group is preferred; returns the final fit and the merges."""
+    say = progress or (lambda msg: None)
+    steps = steps or {}
+    model = engine.nominal
+    merges: list[Merge] = []
+    while True:
+        best: tuple[float, Fit, Candidate, list[int], float] | None = None
+        for g, idx in _merge_options(model, fit, candidates):
+            members = [fit.effects[k] for k in idx]
+            rest = [e for k, e in enumerate(fit.effects) if k not in idx]
+            pos = sum(1 for k in range(idx[0]) if k not in idx)
+            values = [v for _, v in members]
+            if g.scale == "grid":
+                start = min(g.grid, key=lambda x: abs(x - float(np.mean(values))))
+            else:
+                start = min(max(math.exp(float(np.mean([math.log(v) for v in values]))), g.lower), g.upper)
+            cands = [c for c, _ in rest]
+            cands.insert(pos, g)
+            vals = [v for _, v in rest]
+            vals.insert(pos, start)
+            try:
+                with serial_blas():
+                    merged = fit_effects(engine, obs, cands, start=vals, alpha=fit.alpha, beta=fit.beta, modes=modes,
+                                         search=[pos] if g.scale == "grid" else [], schedule=(4.0, 1.0))
+                    for _ in range(2):  # the same Ritz accuracy as the steps' best trials
+                        if engine.enrich(list(merged.effects)) <= RITZ_TOLERANCE:
+                            break
+                        merged = fit_effects(engine, obs, cands, start=[v for _, v in merged.effects], alpha=merged.alpha, beta=merged.beta,
+                                             modes=modes, schedule=(4.0, 1.0))
+            except NUMERICAL_FAILURES:
+                continue
+            if merged.at_bound[pos]:
+                continue
+            split = fit.log_evidence - merged.log_evidence
+            need = float(sum(needed[c.name] for c, _ in members) - needed[g.name])
+            if split < need and (best is None or split - need < best[0] - best[4]):
+                best = (split, merged, g, idx, need)
+        if best is None:
+            break
+        split, merged, g, idx, need = best
+        members = tuple((fit.effects[k][0].name, float(fit.effects[k][1])) for k in idx)
+        pos = merged.names.index(g.name)
+        without = _without(engine, obs, merged, pos, modes)
+        gain = merged.log_evidence - without.log_evidence if without is not None else math.nan
+        merges.append(Merge(g.name, members, float(split), need, float(gain), min(steps.get(n, 0) for n, _ in members)))
+        say(f"{g.name} in place of {', '.join(n for n, _ in members)} (splitting gains {split:.1f} of log evidence, it needs {need:.1f})")
+        fit = merged
+    return fit, tuple(merges)
+
+
+def screened_pool(order: Sequence[str], pool: Sequence[Candidate], n: int, per_level: int) -> list[Candidate]:
+    """The candidates of ``pool`` a step fits: the ``n`` first of ``order`` (names, best first by
+    the screen), and the ``per_level`` first of each level (the prior is shared among the
+    levels: each level gets its share of the fits, so that a screen that ranks a level's
+    candidates low — a sensor's mass whose coarse grid points rotate a close pair of modes off
+    their pairing — does not leave the whole level unfitted)."""
+    rank = {name: k for k, name in enumerate(order)}
+    keep = set(order[:n])
+    by_level: dict[str, list[Candidate]] = {}
+    for c in sorted(pool, key=lambda c: rank.get(c.name, len(rank))):
+        by_level.setdefault(c.level, []).append(c)
+    for cs in by_level.values():
+        keep |= {c.name for c in cs[:per_level]}
+    return [c for c in pool if c.name in keep]
+
+
 def _screened(engine: Any, obs: Any, current: Any, pool: Sequence[Candidate], modes: Any) -> list[str]:
     """The pool's names, best first by the larger of a coarse profile's gain (large changes) and
     the score test (small ones) at the current model: the screen before full fits."""
@@ -392,8 +533,7 @@ def select_effects(
         if step == 0 and 0 < settings.first_screen < len(pool):
             # the first step fits the candidates a coarse profile or the score test finds most
             # promising (a full fit costs ~10 times a coarse profile)
-            keep = set(_screened(engine, obs, current, pool, modes)[: settings.first_screen])
-            pool = [c for c in pool if c.name in keep]
+            pool = screened_pool(_screened(engine, obs, current, pool, modes), pool, settings.first_screen, settings.per_level)
         if step > 0 and settings.screen > 0:
             n_keep = max(settings.screen // step, 2)
             keep = set(_screened(engine, obs, current, pool, modes)[:n_keep]) | set(first_rank[:n_keep])
@@ -463,6 +603,11 @@ def select_effects(
     if settings.backward:
         current, removed = backward_check(engine, obs, current, needed, modes=modes, progress=say)
         chosen = list(current.candidates)
+    merged: tuple[Merge, ...] = ()
+    if settings.merge:
+        entered = {st.chosen.names[-1]: k + 1 for k, st in enumerate(steps) if st.accepted}
+        current, merged = merge_members(engine, obs, current, candidates, needed, modes=modes, steps=entered, progress=say)
+        chosen = list(current.candidates)
     m_null, m_final = _misfit(null), _misfit(current)
     gof = goodness_of_fit(obs, current, settings)
     if gof["failed"]:
@@ -473,7 +618,7 @@ def select_effects(
         verdict = "no significant gap"
     threshold = max(needed.values()) if needed else math.log(settings.odds)
     return Selection(null, tuple(steps), current, verdict, threshold, m_null, m_final, settings, time.perf_counter() - t0, gof, tuple(removed), tuple(failures),
-                     needed)
+                     needed, merged)
 
 
 def goodness_of_fit(obs: Observations, fit: Fit, settings: SelectionSettings) -> dict[str, Any]:
