@@ -8,7 +8,9 @@ function as ``modalcorr diagnose`` (which reads only the test folder and the nom
 then scored by opening its sealed truth. Prints one line per case, the confusion matrix of
 effect types, the figures against the targets of issues 7 and 14, and as its last line one JSON
 object (``n_campaigns``, ``single_top1``, ``group_level_right``, ``double_both``,
-``null_false_alarm``, ``test_fault_named``, ``out_of_library_flagged``, ``ool_where_right``,
+``null_false_alarm``, ``test_fault_named``, ``out_of_library_flagged`` (every out-of-library case)
+and ``out_of_library_flagged_distinguishable`` (those the test can tell from the final model:
+not in-library look-alikes, whose number is ``ool_lookalikes``), ``ool_where_right``,
 ``spurious_rate``, ``size_err_median``, ``interval_coverage``, ``shrink_median``,
 ``shrink_held_out_median``, ``n_by_kind``, ``by_kind``, ``confusion``, ``total_s`` and more).
 ``--campaign`` draws the suite for another structure's base campaign (default: the shipped lab
@@ -42,6 +44,7 @@ TARGETS = {
     "null_false_alarm": ("<=", 0.05),
     "test_fault_named": (">=", 0.80),
     "out_of_library_flagged": (">=", 0.80),
+    "out_of_library_flagged_distinguishable": (">=", 0.80),
     "ool_where_right": (">=", 0.60),
     "spurious_rate": ("<=", 0.10),
     "size_within_20pct": (">=", 0.50),
@@ -106,6 +109,10 @@ def main(argv: list[str] | None = None) -> int:
               "null": None if score.false_alarm is None else not score.false_alarm}[case.kind]
         if case.kind == "out_of_library":
             found += f" (where {'right' if score.where_right else 'wrong'})"
+            if score.ool_distance is not None:
+                la = score.detail["ool_lookalike"]
+                found += (f" [{'look-alike' if score.ool_lookalike else 'distinguishable'}: {score.ool_distance:.3g} σ²/mode from the truth, "
+                          f"{la['distance_true_rayleigh']:.3g} at its true α, β; {la['unmatched']} modes paired by one only]")
         if score.spurious:
             found += " [spurious]"
         print(f"{case.index:3d} {case.kind:<15} truth: {truth:<60} → {score.verdict:<19} {found:<60} {mark[ok]:<4} {score.seconds:5.1f} s", flush=True)
@@ -129,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'':<16}" + "".join(f"{c[:12]:>13}" for c in cols))
     for r in rows:
         print(f"{r:<16}" + "".join(f"{suite.confusion[r].get(c, 0):>13}" for c in cols))
-    print("\nfigure                     value    target")
+    print("\nfigure                                   value    target")
     for key, (op, target) in TARGETS.items():
         v = d.get(key)
         if v is None:
@@ -140,8 +147,11 @@ def main(argv: list[str] | None = None) -> int:
             met = "met" if v <= target else "NOT met"
         else:
             met = "met" if target[0] <= v <= target[1] else "NOT met"
-        print(f"{key:<24} {_fmt(v):>8} {d['by_kind'].get(key, ''):>7}   {op} {target}   {met}")
-    print(f"size_err_median          {_fmt(d['size_err_median']):>8}")
+        print(f"{key:<38} {_fmt(v):>8} {d['by_kind'].get(key, ''):>7}   {op} {target}   {met}")
+    print(f"size_err_median                        {_fmt(d['size_err_median']):>8}")
+    print(f"ool_lookalikes                         {d['ool_lookalikes']:>8} of {d['n_by_kind'].get('out_of_library', 0)} out-of-library cases "
+          f"(flagged all the same: {d['by_kind'].get('ool_lookalike_flagged', '0/0')}; distances σ²/mode "
+          + ", ".join(f"{x:.3g}" for x in d["ool_lookalike_distances"]) + ")")
     d["scheduler"] = args.scheduler
     d["workers"] = args.workers if scheduler is not None else 1
     d["seed"] = args.seed

@@ -329,9 +329,7 @@ class Generator:
         return any(c.type == "stiffness" and set(s.expand_region(c.target)) == leaves for c in self.candidates)
 
     def _sized_region(self, rng: np.random.Generator, model: Any, kind: str, alpha: float, beta: float, info: dict[str, Any]) -> dict[str, Any] | None:
-        from .library import Candidate
-
-        cand = Candidate("stiffness", _OOL_REGION, 0.3, 3.0, "", 1.0, level="region")
+        cand = _ool_part_candidate()
         engine = self.hidden_engine(model, [cand])
         sign = 1 if rng.uniform() < 0.5 else -1
         target = _log_uniform(rng, *STRUCTURAL_GAP)
@@ -352,6 +350,14 @@ class Generator:
         if kind == "partial":
             return _split_region(self.nominal, ool["region"], int(ool["half"])), [StiffnessScale(_OOL_REGION, float(ool["scale"]))]
         return _material_region(self.nominal, ool["material"]), [StiffnessScale(_OOL_REGION, float(ool["scale"]))]
+
+    def ool_truth(self, ool: Mapping[str, Any]) -> tuple[Any, list[tuple[Any, float]]]:
+        """The out-of-library truth as a reduced-model engine evaluates it: the changed model
+        (:meth:`ool_model`) and, for a part's stiffness (a half region, a material), the
+        stiffness candidate of that part at its value — the same route as the one that sized it
+        (:meth:`_sized_region`), for the scorer to predict the truth's own modes."""
+        model, extra = self.ool_model(ool)
+        return model, ([(_ool_part_candidate(), float(ool["scale"]))] if extra else [])
 
     def draw_case(self, seed: int, index: int, kind: str | None = None) -> BlindCase:
         """Case ``index`` of suite ``seed`` (a pure function of both and the base campaign);
@@ -416,6 +422,14 @@ class Generator:
 #: The region name of an out-of-library part (a half region, a material's elements).
 _OOL_REGION = "ool:part"
 _GENERATORS: dict[str, Generator] = {}
+
+
+def _ool_part_candidate() -> Any:
+    """The stiffness of the out-of-library part (:data:`_OOL_REGION`) as a candidate: how the
+    generator sizes a part's change and the scorer predicts it."""
+    from .library import Candidate
+
+    return Candidate("stiffness", _OOL_REGION, 0.3, 3.0, "", 1.0, level="region")
 
 
 def generator(campaign_path: str | Path | None = None) -> Generator:

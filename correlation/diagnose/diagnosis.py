@@ -275,6 +275,9 @@ class Diagnosis:
         What the diagnosis wants the reader to know (too few modes, indistinguishable candidates …).
     observations
         The test side as used.
+    lone_observations
+        The identified test modes set aside for having no counterpart in the nominal model
+        (lone modes: a subsystem's, or an artefact's), or None.
     """
 
     verdict: str
@@ -292,6 +295,7 @@ class Diagnosis:
     aliases: tuple[dict, ...] = ()
     subsystems: tuple[dict, ...] = ()
     engine: Any = field(default=None, repr=False)
+    lone_observations: Observations | None = field(default=None, repr=False)
 
     @property
     def selected(self) -> tuple[tuple[Candidate, float], ...]:
@@ -626,6 +630,7 @@ def diagnose(
         pairs0 = pair_prediction(obs, pred0, max_df=LONE_DF)
         obs = obs.with_overlap(overlap_counts(obs, pred0, pairs0))
         lone = [i for i in range(obs.n_modes) if i not in pairs0]
+        lone_obs = None
         if lone:
             found = lone_modes(engine, obs, lone, cands, pred0, pairs0)
             mixed = [x for x in found if x["mixture_mac"] >= MIXTURE_MAC]
@@ -651,6 +656,7 @@ def diagnose(
                              f"({x['z_shape']:.1f} standard deviations from it, under {SUBSYSTEM_Z:g}; the σ combines the identified shape's with the model's own "
                              f"shape error there, mean 1 − MAC {x['cluster_shape_error']:.2f} of the paired modes beyond their σ) to call it an "
                              "unmodelled subsystem")
+            lone_obs = obs.select(lone)
             obs = obs.select([i for i in range(obs.n_modes) if i in pairs0])
         timings["prepare_s"] = time.perf_counter() - t0
         if obs.n_modes < MIN_MODES or len(obs.dofs) < MIN_DOFS:
@@ -709,7 +715,7 @@ def diagnose(
     unexplained = _unexplained_report(obs, sel.final, sel.fit_check) if verdict == "unexplained" else {}
     timings["total_s"] = time.perf_counter() - t0
     return Diagnosis(verdict, where, sel, tuple(before), tuple(after), gap, tuple(notes), obs, tuple(twins), unexplained, timings, dict(identification or {}),
-                     tuple(aliases), tuple(subsystems), engine)
+                     tuple(aliases), tuple(subsystems), engine, lone_obs)
 
 
 def diagnose_folder(

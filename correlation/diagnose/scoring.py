@@ -16,6 +16,14 @@ diagnosis against it (:func:`score_case`); :func:`score_suite` aggregates the fi
   unmodelled subsystem), and where: the top-ranked region of the diagnosis' "where" (or the
   region of the subsystem it reports) overlaps the regions the truth changed, each judged at the
   smallest part of the library that holds it (a motor by its foot: the library's resolution);
+  and whether the test can see past the library at all (:func:`ool_lookalike`): the true
+  model's own prediction (the generator's changed model on an engine like the diagnosis', its
+  modes paired with the identified ones afresh, α and β fitted) against the final model's,
+  by the selection's metric — within ``distinct`` (1 σ² per mode) and pairing the same
+  identified modes (the lone ones too), the truth is an *in-library look-alike* that no
+  diagnosis can flag (a material of a part read as that part's stiffness, a resonator far
+  above the band as a mass). The flag rate is reported over every out-of-library case and over
+  the distinguishable ones (look-alikes out, flagged or not), with the look-alikes' count;
 - **spurious effects**: a selected effect that is no truth, or a reported unmodelled subsystem, in
   any case whose truth is known;
 - sizes (relative error, 90 % interval coverage) of the effects found right, the shrinkage of the
@@ -26,7 +34,7 @@ diagnosis against it (:func:`score_case`); :func:`score_suite` aggregates the fi
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -34,7 +42,7 @@ import numpy as np
 
 from .blind import _DAMPING_TYPES, KINDS, BlindCase, draw_case, generator, read_sealed, simulate_case
 
-__all__ = ["CaseScore", "score_case", "lookalike_truths", "run_case", "BlindTask", "run_blind_task", "run_suite", "SuiteScore", "score_suite"]
+__all__ = ["CaseScore", "score_case", "lookalike_truths", "ool_lookalike", "truth_engine", "run_case", "BlindTask", "run_blind_task", "run_suite", "SuiteScore", "score_suite"]
 
 #: A test fault's value is right within this relative error (a sign or an axis exactly).
 _FAULT_RTOL = 0.05
@@ -51,7 +59,9 @@ class CaseScore:
     true effect was selected; ``fault_named`` whether a test fault was named as the test's;
     ``flagged``/``where_right`` for an out-of-library truth; ``false_alarm`` for a null case;
     ``spurious`` whether any selected effect is no truth; ``size_errors``/``covered`` per truth
-    found; ``shrink`` and ``shrink_held_out`` the gap's shrinkage.
+    found; ``shrink`` and ``shrink_held_out`` the gap's shrinkage; ``ool_lookalike`` for an
+    out-of-library truth, whether the test cannot tell it from the final model (an in-library
+    look-alike, :func:`ool_lookalike`), and ``ool_distance`` that distance (σ² per mode).
     """
 
     name: str
@@ -76,6 +86,8 @@ class CaseScore:
     spurious: bool | None = None
     level: str = ""
     detail: Mapping[str, Any] = field(default_factory=dict)
+    ool_lookalike: bool | None = None
+    ool_distance: float | None = None
 
 
 def _shrink_of(gap: Mapping[str, Any], damping_only: bool) -> tuple[float | None, float | None]:
@@ -122,8 +134,6 @@ def lookalike_truths(diagnosis: Any, case: BlindCase) -> dict[tuple[str, str], d
     at its true value, in its place — computed from the two models' predictions at the truth,
     not from the names. ``(type, target)`` selected → ``{"truth": (type, target), "distance":
     mean squared σ per mode}``."""
-    from dataclasses import replace
-
     from .residuals import residuals
     from .stepwise import prediction_distance
 
@@ -153,11 +163,111 @@ def lookalike_truths(diagnosis: Any, case: BlindCase) -> dict[tuple[str, str], d
     return out
 
 
+def _paired(res: Any) -> np.ndarray:
+    return ~np.isnan(res.raw).any(axis=1)
+
+
+def truth_engine(engine: Any, case: BlindCase) -> tuple[Any, list[tuple[Any, float]]]:
+    """An engine of an out-of-library case's true model (:meth:`~.blind.Generator.ool_truth`)
+    with the test of ``engine`` — its sensors' masses, test DOFs, sensors, band and basis size
+    (the test's node ids taken as the model's, as in the virtual test) — its Ritz spaces checked
+    against the sparse solution at the truth, and the truth's effects on it."""
+    from correlation.compare.geometry import map_dofs
+    from ema import DOF
+
+    from .engine import Engine
+
+    model, effects = generator(case.base or None).ool_truth(case.ool)
+    axes = [DOF(d.node, a) for d in engine.sensor_dofs for a in (1, 2, 3)]
+    dofs = list({(d.node, d.axis): d for d in reversed([*engine.test_dofs, *engine.sensor_dofs, *axes])}.values())[::-1]
+    truth = Engine(model, [c for c, _ in effects], sensors=engine.sensors, mapping=map_dofs(dofs, model), test_dofs=engine.test_dofs,
+                   sensor_dofs=engine.sensor_dofs, band_hz=engine.band_hz, count=engine.count, cache={})
+    truth.enrich(effects)
+    return truth, effects
+
+
+def _rayleigh_fitted(engine: Any, obs: Any, effects: Sequence[tuple[Any, float]], alpha: float, beta: float, modes: Sequence[int],
+                     pairs: Mapping[int, int]) -> tuple[Any, Any, float, float]:
+    """A model's prediction with its Rayleigh α, β (rad/s, s/rad) fitted to the identified modes
+    — its structure held — by the robust misfit every fit of the selection minimises, within the
+    fits' bounds (α ≤ 30 rad/s, β ≤ 5e-3 s/rad), from ``alpha``, ``beta``; under Rayleigh damping
+    α and β change the poles' damping only, so that the pairing ``pairs`` is held."""
+    from scipy.optimize import least_squares
+
+    from .residuals import residuals
+
+    n = engine.predict(effects, alpha, beta).frequency.size
+
+    def evaluate(x: np.ndarray) -> tuple[Any, Any]:
+        pred = engine.predict(effects, float(x[0]), float(x[1]) * 1e-3)
+        # a mode overdamped out of the prediction shifts the indices: paired afresh then
+        return pred, residuals(obs, pred, modes=modes, pairs=pairs if pred.frequency.size == n else None)
+
+    def vector(x: np.ndarray) -> np.ndarray:
+        return evaluate(x)[1].vector
+
+    x0 = np.clip([alpha, beta * 1e3], [0.0, 0.0], [30.0, 5.0])
+    x = least_squares(vector, x0, bounds=([0.0, 0.0], [30.0, 5.0]), x_scale=[1.0, 1.0], diff_step=1e-4).x
+    pred, res = evaluate(x)
+    return pred, res, float(x[0]), float(x[1]) * 1e-3
+
+
+def ool_lookalike(diagnosis: Any, case: BlindCase) -> dict[str, Any] | None:
+    """Whether the test can see past the library at an out-of-library truth: the distance
+    between the diagnosis' final model's prediction and the *true* model's own (the generator's
+    changed model, :meth:`~.blind.Generator.ool_truth`, noiseless), by the selection's metric
+    (:func:`~.stepwise.prediction_distance`: mean squared difference per identified mode of the
+    normalised frequency, damping, shape and participation residuals, in the observations' σ).
+
+    The true model is evaluated by an engine like the diagnosis' (its sensors' masses, test
+    DOFs, sensors and band; the test's node ids are the model's, as in the virtual test) and
+    paired with the identified modes afresh (a resonator's extra DOFs make another set of
+    modes); its Rayleigh α, β are fitted to the identified modes from their true values by the
+    robust misfit, as every model the selection compares has them fitted (distributed damping
+    is a nuisance, never a gap) — the distance at the true α, β is reported beside it. It is a
+    look-alike when the distance is below the selection's ``distinct`` (1 σ² per mode, the
+    threshold of two candidates the test cannot tell apart) *and* the two models pair the same
+    identified modes: a test mode that one of them pairs and the other does not (a resonator's
+    own mode, set aside by the diagnosis as a lone mode and paired by the truth) is a
+    difference the test sees. None when there is no out-of-library truth or no engine.
+
+    Returns ``{"lookalike", "distance", "distance_true_rayleigh", "unmatched", "n_modes",
+    "alpha", "beta"}`` (``unmatched``: identified modes paired by exactly one of the two models,
+    the lone ones included)."""
+    from .residuals import residuals
+    from .stepwise import prediction_distance
+
+    engine = getattr(diagnosis, "engine", None)
+    if engine is None or case.ool is None:
+        return None
+    final = diagnosis.selection.final
+    obs = diagnosis.observations
+    truth, effects = truth_engine(engine, case)
+    alpha, beta = (float(x) for x in case.rayleigh)
+    modes = final.residuals.modes
+    at_true = truth.predict(effects, alpha, beta)
+    res_true = residuals(obs, at_true, modes=modes)
+    d_true = prediction_distance(final, replace(final, residuals=res_true, prediction=at_true))
+    pred, res, a, b = _rayleigh_fitted(truth, obs, effects, alpha, beta, modes, res_true.pairs)
+    d = prediction_distance(final, replace(final, residuals=res, prediction=pred))
+    unmatched = int(np.sum(_paired(res) != _paired(final.residuals)))
+    lone = getattr(diagnosis, "lone_observations", None)
+    n = len(modes)
+    if lone is not None and lone.n_modes:
+        unmatched += int(np.sum(_paired(residuals(lone, pred)) != _paired(residuals(lone, final.prediction))))
+        n += lone.n_modes
+    look = bool(unmatched == 0 and d < diagnosis.selection.settings.distinct)
+    return {"lookalike": look, "distance": float(d), "distance_true_rayleigh": float(d_true), "unmatched": unmatched, "n_modes": int(n),
+            "alpha": float(a), "beta": float(b)}
+
+
 def score_case(case: BlindCase, result: Mapping[str, Any], *, seconds: float = 0.0,
-               lookalikes: Mapping[tuple[str, str], Mapping[str, Any]] | None = None) -> CaseScore:
+               lookalikes: Mapping[tuple[str, str], Mapping[str, Any]] | None = None,
+               ool_lookalike: Mapping[str, Any] | None = None) -> CaseScore:
     """Score a diagnosis (``Diagnosis.to_dict()``) against the case's truth. ``lookalikes``
     (:func:`lookalike_truths`) maps a selected effect to the truth the test cannot tell it from:
-    it is scored as that truth."""
+    it is scored as that truth. ``ool_lookalike`` (:func:`ool_lookalike`) says whether an
+    out-of-library truth is one the test cannot tell from the diagnosis' final model."""
     gen = generator(case.base or None)
     verdict = str(result["verdict"])
     selected = [e for e in result["effects"] if e["selected"]]
@@ -231,7 +341,10 @@ def score_case(case: BlindCase, result: Mapping[str, Any], *, seconds: float = 0
         {"selected": [{k: s[k] for k in ("type", "region", "value", "interval_90", "score", "level")} for s in selected],
          "truth": [dict(e) for e in case.effects], "fault": None if case.fault is None else dict(case.fault),
          "ool": None if case.ool is None else dict(case.ool), "subsystems": list(result.get("subsystems", [])),
-         "lookalikes": [{"selected": list(k), "truth": list(v["truth"]), "distance": v["distance"]} for k, v in lookalikes.items()]},
+         "lookalikes": [{"selected": list(k), "truth": list(v["truth"]), "distance": v["distance"]} for k, v in lookalikes.items()],
+         "ool_lookalike": None if ool_lookalike is None else dict(ool_lookalike)},
+        None if case.kind != "out_of_library" or ool_lookalike is None else bool(ool_lookalike["lookalike"]),
+        None if case.kind != "out_of_library" or ool_lookalike is None else float(ool_lookalike["distance"]),
     )
 
 
@@ -255,7 +368,7 @@ def run_case(case: BlindCase, workdir: str | Path, *, cache: dict | None = None,
     result = diagnosis.to_dict()
     t2 = time.perf_counter()
     sealed = read_sealed(folder)
-    score = score_case(sealed, result, seconds=t2 - t0, lookalikes=lookalike_truths(diagnosis, sealed))
+    score = score_case(sealed, result, seconds=t2 - t0, lookalikes=lookalike_truths(diagnosis, sealed), ool_lookalike=ool_lookalike(diagnosis, sealed))
     if not keep:
         shutil.rmtree(folder, ignore_errors=True)
         for p in (truth_path_for(folder), sealed_path_for(folder)):
@@ -328,6 +441,9 @@ class SuiteScore:
     spurious_rate: float | None = None
     n_by_kind: Mapping[str, int] = field(default_factory=dict)
     by_kind: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    out_of_library_flagged_distinguishable: float | None = None
+    ool_lookalikes: int = 0
+    ool_lookalike_distances: tuple[float, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -353,7 +469,11 @@ def score_suite(scores: Sequence[CaseScore], *, total_s: float = 0.0) -> SuiteSc
     group-level singles as ``single_group``); ``by_kind`` gives each figure's count ``k/n``; the
     confusion matrix has the true type as rows ("none" for null cases, ``ool:<kind>`` out of the
     library, the fault's type for test faults) and the first selected type as columns ("none"
-    for no gap, "unexplained")."""
+    for no gap, "unexplained"). ``out_of_library_flagged`` is over every out-of-library case;
+    ``out_of_library_flagged_distinguishable`` over those that are no in-library look-alike
+    (:func:`ool_lookalike`: the test cannot tell the truth from the final model, so that no
+    diagnosis could flag it), ``ool_lookalikes`` counts those and ``by_kind`` gives
+    ``ool_lookalike_flagged``, how many of them were flagged all the same."""
     counts = {k: sum(1 for s in scores if s.kind == k) for k in KINDS}
     n_by_kind = dict(counts, single_group=sum(1 for s in scores if s.kind == "single" and s.level in ("group", "structure")))
     right = [s for s in scores if (s.kind == "single" and s.top1) or (s.kind == "double" and s.both) or (s.kind == "test_fault" and s.fault_named)]
@@ -371,6 +491,8 @@ def score_suite(scores: Sequence[CaseScore], *, total_s: float = 0.0) -> SuiteSc
         "null_false_alarm": [s.false_alarm for s in scores if s.kind == "null"],
         "test_fault_named": [s.fault_named for s in scores if s.kind == "test_fault"],
         "out_of_library_flagged": [s.flagged for s in scores if s.kind == "out_of_library"],
+        "out_of_library_flagged_distinguishable": [s.flagged for s in scores if s.kind == "out_of_library" and s.ool_lookalike is not True],
+        "ool_lookalike_flagged": [s.flagged for s in scores if s.kind == "out_of_library" and s.ool_lookalike is True],
         "ool_where_right": [s.where_right for s in scores if s.kind == "out_of_library"],
         "spurious_rate": [s.spurious for s in scores],
         "interval_coverage": covered,
@@ -396,4 +518,7 @@ def score_suite(scores: Sequence[CaseScore], *, total_s: float = 0.0) -> SuiteSc
         spurious_rate=_rate(pick["spurious_rate"]),
         n_by_kind=n_by_kind,
         by_kind={k: _count(v) for k, v in pick.items()},
+        out_of_library_flagged_distinguishable=_rate(pick["out_of_library_flagged_distinguishable"]),
+        ool_lookalikes=sum(1 for s in scores if s.kind == "out_of_library" and s.ool_lookalike is True),
+        ool_lookalike_distances=tuple(float(s.ool_distance) for s in scores if s.kind == "out_of_library" and s.ool_distance is not None),
     )
