@@ -8,7 +8,9 @@ FRF set they came from, and the nominal FE model, and returns a :class:`Diagnosi
    nominal model (its Rayleigh damping fitted) and the test only;
 2. **which** (:mod:`.candidates`, :mod:`.selection`): every candidate of the library fitted, the
    stepwise evidence-based selection, "no significant gap" or "unexplained" when that is what the
-   data say, and the candidates they cannot tell apart;
+   data say, and the candidates they cannot tell apart; a test mode no model mode pairs, located
+   at a point and sized as a mass on a spring there (:func:`lone_modes`, :mod:`.subsystem`), is
+   a candidate of its own (``resonator:<DOF>``), its mode kept in the selection;
 3. **how far**: the gap before (nominal) and after (with the selected effects) per mode and
    overall — mean |Δf| %, mean 1 − MACX, mean |Δζ| %, FRF error — and on test modes held out of
    a re-fit of the selected effects (every third paired mode).
@@ -43,7 +45,7 @@ from .localize import Localization, frf_errors, localize, mode_table
 from .observations import NoiseModel, Observations, observations_from_model
 from .residuals import pair_prediction, residuals
 from .stepwise import Selection, SelectionSettings, select_effects, sensitivity_aliases, sensitivity_vectors
-from .subsystem import fit_resonator
+from .subsystem import fit_resonator, resonator_candidate
 
 __all__ = ["Diagnosis", "diagnose", "diagnose_folder", "diagnose_test", "overlap_counts", "gap_summary", "MIN_MODES", "MIN_DOFS"]
 
@@ -239,7 +241,30 @@ def _effect_row(fit: Fit, k: int, gain: float, base: Fit, step: int, selected: b
         "meaning": c.describe(v),
         "identifiable": True,
         "indistinguishable_from": [],
+        **_companion_fields(fit, k),
     }
+
+
+def _companion_fields(fit: Fit, k: int) -> dict[str, Any]:
+    """A hypothesis of several parameters (a resonator): its companions' values and 90 %
+    intervals (``parameters``, by type), and a resonator's attachment (DOF, point, region)."""
+    c, _ = fit.effects[k]
+    if not c.companions:
+        return {}
+    names = [x.name for x, _ in fit.effects]
+    params = {}
+    for x in c.companions:
+        if x.name in names:
+            j = names.index(x.name)
+            params[x.type] = {"value": float(fit.effects[j][1]), "unit": x.unit, "uncertainty": float(fit.std[j]),
+                              "interval_90": [float(v) for v in fit.interval[j]]}
+    out: dict[str, Any] = {"parameters": params}
+    if c.type == "resonator":
+        out["attachment"] = {"dof": str(c.attachment), "point": c.points[0] if c.points else None, "region": c.members[0] if c.members != (c.target,) else None}
+        tune, damp = params.get("resonator_tuning"), params.get("resonator_damping")
+        if tune is not None and damp is not None:
+            out["meaning"] = f"{c.describe(fit.effects[k][1])}, tuned to {tune['value']:.3g} Hz (ζ {100 * damp['value']:.2g} %)"
+    return out
 
 
 def _alternatives(step: Any) -> list[dict[str, Any]]:
@@ -322,6 +347,7 @@ class Diagnosis:
                 row.update(value=float(v), uncertainty=float(sel.final.std[k]), interval_90=[float(x) for x in sel.final.interval[k]],
                            size=float(c.size(v)), meaning=c.describe(v), identifiable=name not in joint,
                            indistinguishable_from=_alternatives(step))
+                row.update(_companion_fields(sel.final, k))
             else:
                 row = _effect_row(fit, len(fit.effects) - 1, step.gain, step.base, s_i + 1, False,
                                   f"removed by the backward check (its removal cost {removed.get(name, float('nan')):.1f})")
@@ -334,7 +360,7 @@ class Diagnosis:
                 if fit.names[-1] in shown:
                     continue
                 gain = fit.log_evidence - first.base.log_evidence
-                rows.append(_effect_row(fit, 0, gain, first.base, 1, False, "candidate"))
+                rows.append(_effect_row(fit, len(fit.effects) - 1, gain, first.base, 1, False, "candidate"))
         return rows
 
     def not_identifiable(self) -> list[dict[str, Any]]:
@@ -606,6 +632,7 @@ def diagnose(
     obs = observations_from_model(test, frf=frf, noise=noise, band_hz=band_hz, exclude=exclude)
     notes: list[str] = []
     subsystems: list[dict] = []
+    selection_cands: tuple[Candidate, ...] = ()
     cands = tuple(candidates) if candidates is not None else candidate_library(model, references=obs.references, sensors=sensors)
     # one row per (node, axis): a sensor co-located with a hammer DOF (a driving point, 4-X beside 4+X)
     # is mapped once; the sensors' nodes on every axis too (a sensor turned records another axis)
@@ -651,13 +678,29 @@ def diagnose(
                              f"({x['z_shape']:.1f} standard deviations from it, under {SUBSYSTEM_Z:g}; the σ combines the identified shape's with the model's own "
                              f"shape error there, mean 1 − MAC {x['cluster_shape_error']:.2f} of the paired modes beyond their σ) to call it an "
                              "unmodelled subsystem")
-            obs = obs.select([i for i in range(obs.n_modes) if i in pairs0])
+            # each located subsystem that a resonator makes is a candidate of its own: its lone
+            # mode stays in the selection (every other model is charged its being unpaired alike)
+            made, kept = [], set()
+            for i, x in zip(lone, found):
+                if x in subsystems and x["resonator"] is not None:
+                    dof = obs.dofs[[str(d) for d in obs.dofs].index(x["dof"])]
+                    if all(c.attachment != dof for c in made):
+                        made.append(resonator_candidate(dof, x["resonator"], total_mass=engine.prepared.structure.total_mass(), band_hz=band_hz,
+                                                        point=x.get("point"), region=x.get("region")))
+                        x["candidate"] = made[-1].name
+                        kept.add(i)
+            obs = obs.select([i for i in range(obs.n_modes) if i in pairs0 or i in kept])
+            if made:
+                selection_cands = cands + tuple(made)
+                engine = Engine(model, selection_cands, sensors=sensors, mapping=mapping, test_dofs=obs.dofs, sensor_dofs=obs.references,
+                                band_hz=band_hz, cache=_CACHE if cache is None else cache)
+                notes.append("the subsystems' resonators are candidates of the selection, their test modes in it: " + ", ".join(c.name for c in made))
         timings["prepare_s"] = time.perf_counter() - t0
         if obs.n_modes < MIN_MODES or len(obs.dofs) < MIN_DOFS:
             notes.append(f"the test covers {obs.n_modes} modes at {len(obs.dofs)} DOFs: too few to tell effects apart "
                          f"(at least {MIN_MODES} modes and {MIN_DOFS} DOFs); the candidates' ranking below is not a diagnosis")
         t = time.perf_counter()
-        sel = select_effects(engine, obs, cands, settings=settings, progress=progress, client=client)
+        sel = select_effects(engine, obs, selection_cands or cands, settings=settings, progress=progress, client=client)
         timings["select_s"] = time.perf_counter() - t
         if sel.failures:
             notes.append("candidate fits that failed numerically, left out: " + "; ".join(f"{n} ({e})" for n, e in sel.failures))

@@ -8,6 +8,16 @@ spires) and their Ritz spaces (:mod:`.reduced`), so that evaluating a model with
 effects is a dense eigenproblem of size ≈ 60–120. Faults of the test chain change what the
 sensors record, not the structure: they act on the prediction's participation at the sensors.
 
+A **resonator** (a mass ``m`` on a spring ``k = m ω_a²`` and a damper ``c = 2ζ_a√(km)`` at test
+DOF ``d``, :func:`.subsystem.resonator_candidate`) adds one DOF ``x`` to the Ritz model: with
+``t`` the DOF's row of the basis (``u_d = t q``), the reduced matrices are bordered,
+``K ← [[K + k tᵀt, −k tᵀ], [−k t, k]]``, ``M ← diag(M, m)``, ``C ← [[C + c tᵀt, −c tᵀ], [−c t, c + α m]]``
+(the model's Rayleigh ``αM + βK`` on the structure, its ``α`` on the resonator's mass too: every
+mass of the model is damped alike; the resonator's spring by its own damper ``c``), and the test
+DOFs and sensors see ``x`` not at all.
+Its unit mass element at the DOF's node (zero in the nominal) gives its Ritz spaces the static
+response to a force there: the residual flexibility of the modes above the band at ``d``.
+
 The prepared model, its variants and spaces are cached in a dictionary shared between engines
 (``cache``), keyed on the model's content (:func:`model_fingerprint`), the sensors and the
 candidates' elements — never on a file name: two models loaded from one file with different
@@ -44,7 +54,7 @@ from .reduced import (
 )
 from .residuals import Prediction
 
-__all__ = ["Engine", "model_fingerprint", "RITZ_TOLERANCE"]
+__all__ = ["Engine", "model_fingerprint", "RITZ_TOLERANCE", "RESONATOR_TYPES", "resonators_of"]
 
 _TWO_PI = 2.0 * math.pi
 #: Below this (Hz) a mode of the sparse model is a free rigid-body mode (no spring holds it).
@@ -84,14 +94,17 @@ def _sensor_masses(model: Any, sensors: Sequence[tuple[str, float]]) -> list[Any
     return [LumpedMass(model.point(p).node, float(m), region="sensors", name=f"sensor:{p}") for p, m in sensors if m > 0]
 
 
-def _prepared(nominal: Any, candidates: Sequence[Candidate], sensors: Sequence[tuple[str, float]]) -> Any:
-    """The nominal model with the sensors' masses and every candidate's unit element (at zero)."""
+def _prepared(nominal: Any, candidates: Sequence[Candidate], sensors: Sequence[tuple[str, float]], nodes: Mapping[str, int] | None = None) -> Any:
+    """The nominal model with the sensors' masses and every candidate's unit element (at zero);
+    a resonator's is a unit mass at its DOF's node (``nodes``: candidate name → FE node)."""
     from correlation.fe.assembly import Damper, LumpedMass
 
     masses = _sensor_masses(nominal, sensors)
     dampers = []
     for c in candidates:
-        if c.type in ("added_mass", "sensor_mass"):
+        if c.type == "resonator":
+            masses.append(LumpedMass(int((nodes or {})[c.name]), 1.0, region=c.part, name=f"{c.part}"))
+        elif c.type in ("added_mass", "sensor_mass"):
             masses += [LumpedMass(nominal.point(p).node, 1.0, region=c.part, name=f"{c.part}:{p}") for p in c.points]
         elif c.type == "damper":
             a = nominal.point(c.points[0]).node
@@ -119,7 +132,25 @@ def _with_joint(model: Any, joint: str) -> Any:
 
 
 def _element_key(c: Candidate) -> tuple:
+    if c.type == "resonator":
+        return (c.type, c.target, str(c.attachment))
     return (c.type, c.target, c.points, c.directions) if c.type in ("added_mass", "sensor_mass", "damper") else ()
+
+
+#: Types that attach a resonator (its mass, its tuning): no part multiplier, a bordered model.
+RESONATOR_TYPES = ("resonator", "resonator_tuning", "resonator_damping")
+
+
+def resonators_of(effects: Sequence[tuple[Candidate, float]]) -> list[tuple[Candidate, float, float, float]]:
+    """The resonators among ``effects``: ``(candidate, mass kg, tuning Hz, damping ratio)``, each
+    companion's value among the effects, else its start."""
+    values = {c.name: float(v) for c, v in effects}
+    out = []
+    for c, v in effects:
+        if c.type == "resonator":
+            tune, damp = (next(x for x in c.companions if x.type == t) for t in ("resonator_tuning", "resonator_damping"))
+            out.append((c, float(v), values.get(tune.name, tune.start()), values.get(damp.name, damp.start())))
+    return out
 
 
 class Engine:
@@ -179,7 +210,8 @@ class Engine:
         self._cache = cache if cache is not None else {}
         key = ("prepared", model_fingerprint(nominal), self.sensors, tuple(k for k in (_element_key(c) for c in self.candidates) if k))
         if key not in self._cache:
-            self._cache[key] = {"model": _prepared(nominal, self.candidates, self.sensors), "variants": {}, "spaces": {}}
+            nodes = {c.name: int(self.mapping_test.fe_nodes[self.test_dofs.index(c.attachment)]) for c in self.candidates if c.type == "resonator"}
+            self._cache[key] = {"model": _prepared(nominal, self.candidates, self.sensors, nodes), "variants": {}, "spaces": {}}
         self._store = self._cache[key]
         self.prepared = self._store["model"]
         self._selections: dict[Any, Any] = {}
@@ -294,7 +326,7 @@ class Engine:
             return [Direction("K", tuple((l, 1.0) for l in self._member_leaves(candidate, v.K)))]
         if t == "mass":
             return [Direction("M", tuple((l, 1.0) for l in self._member_leaves(candidate, v.M)))]
-        if t in ("added_mass", "sensor_mass"):
+        if t in ("added_mass", "sensor_mass", "resonator"):
             return [Direction("M", ((candidate.part, 1.0),))]
         if t == "bands":
             return [Direction("K", tuple((m, 1.0) for m in candidate.members))]
@@ -371,20 +403,51 @@ class Engine:
         space = space or self.state_space(structural)
         mult, lossy = self.multipliers(space, structural)
         K, M, C = space.matrices(mult)
+        D = self._damping_matrix(space, K, M, C, alpha, beta, lossy)
+        res = resonators_of(structural)
+        if res:
+            K, M, D = self._bordered(space, K, M, D, res, alpha)
         # the undamped modes do not depend on the damping: a damping-only change re-uses them.
         # Keyed by the space itself (held, so never freed while cached): an id() key could be
         # reused by a new space allocated where an enriched-away one was freed
-        key = (space, tuple(sorted(mult["K"].items())), tuple(sorted(mult["M"].items())))
+        key = (space, tuple(sorted(mult["K"].items())), tuple(sorted(mult["M"].items())), tuple((c.name, m, f) for c, m, f, _ in res))
         und = self._undamped.get(key)
         if und is None:
             und = undamped_modes(K, M)
             if len(self._undamped) > 64:
                 self._undamped.clear()
             self._undamped[key] = und
-        D = self._damping_matrix(space, K, M, C, alpha, beta, lossy)
-        proportional = not mult["C"] and not lossy
+        proportional = not mult["C"] and not lossy and not res
         self.n_evaluations += 1
         return space, und, D, proportional
+
+    def _bordered(self, space: Space, K: np.ndarray, M: np.ndarray, D: np.ndarray,
+                  res: Sequence[tuple[Candidate, float, float, float]], alpha: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The Ritz matrices with each resonator's DOF bordered on (see the module notes); its
+        mass damped like every mass of the model (Rayleigh ``α m``), its spring by its own damper."""
+        St = space.at(("test", space.variant.key, self.test_dofs), self._selection(space.variant, "test"))
+        m0, n = K.shape[0], len(res)
+        Kb, Mb, Db = (np.zeros((m0 + n, m0 + n)) for _ in range(3))
+        Kb[:m0, :m0], Mb[:m0, :m0], Db[:m0, :m0] = K, M, D
+        for j, (c, mass, tuning, zeta) in enumerate(res):
+            t = St[self.test_dofs.index(c.attachment)]
+            k = mass * (_TWO_PI * tuning) ** 2
+            cd = 2.0 * zeta * math.sqrt(k * mass)
+            x = m0 + j
+            for A, value in ((Kb, k), (Db, cd)):
+                A[:m0, :m0] += value * np.outer(t, t)
+                A[:m0, x] -= value * t
+                A[x, :m0] -= value * t
+                A[x, x] += value
+            Mb[x, x] = mass
+            Db[x, x] += alpha * mass
+        return Kb, Mb, Db
+
+    @staticmethod
+    def _padded(rows: np.ndarray, size: int) -> np.ndarray:
+        """``S V`` with zero columns for the resonators' DOFs (no test DOF or sensor sees them)."""
+        extra = size - rows.shape[1]
+        return rows if extra <= 0 else np.hstack([rows, np.zeros((rows.shape[0], extra))])
 
     def predict(self, effects: Sequence[tuple[Candidate, float]], alpha: float, beta: float, *, space: Space | None = None) -> Prediction:
         """The model's modes in the search band with the given effects and Rayleigh damping, as
@@ -429,14 +492,15 @@ class Engine:
         else:
             dm = damped_modes(und, D, basis)
         keep = np.flatnonzero((dm.frequency <= 1.3 * hi) & (dm.frequency >= 0.5 * lo))
-        St = space.at(("test", space.variant.key, self.test_dofs), self._selection(space.variant, "test"))
+        size = und.Y.shape[0]
+        St = self._padded(space.at(("test", space.variant.key, self.test_dofs), self._selection(space.variant, "test")), size)
         shapes = St @ dm.shapes[:, keep]
         axes = None
         if self.mapping_out is not None:
-            So = space.at(("out", space.variant.key, self.sensor_dofs), self._selection(space.variant, "out"))
+            So = self._padded(space.at(("out", space.variant.key, self.sensor_dofs), self._selection(space.variant, "out")), size)
             outs = So @ dm.shapes[:, keep]
             if self.mapping_axes is not None and (with_axes or any(c.type == "sensor_axis" for c, _ in effects)):
-                Sa = space.at(("axes", space.variant.key), self._selection(space.variant, "axes"))
+                Sa = self._padded(space.at(("axes", space.variant.key), self._selection(space.variant, "axes")), size)
                 axes = (Sa @ dm.shapes[:, keep]).reshape(len(self.sensor_dofs), 3, keep.size)
         else:
             outs = np.zeros((0, keep.size), dtype=complex)
@@ -472,10 +536,11 @@ class Engine:
         if self.mapping_out is None:
             raise InputError("no sensor DOFs: the model FRFs need them", field="sensor_dofs")
         space, und, D, _ = self.solve(effects, alpha, beta)
-        So = space.at(("out", space.variant.key, self.sensor_dofs), self._selection(space.variant, "out"))
-        St = space.at(("test", space.variant.key, self.test_dofs), self._selection(space.variant, "test"))
+        size = und.Y.shape[0]
+        So = self._padded(space.at(("out", space.variant.key, self.sensor_dofs), self._selection(space.variant, "out")), size)
+        St = self._padded(space.at(("test", space.variant.key, self.test_dofs), self._selection(space.variant, "test")), size)
         if any(c.type == "sensor_axis" for c, _ in effects) and self.mapping_axes is not None:
-            Sa = space.at(("axes", space.variant.key), self._selection(space.variant, "axes")).reshape(len(self.sensor_dofs), 3, -1)
+            Sa = self._padded(space.at(("axes", space.variant.key), self._selection(space.variant, "axes")), size).reshape(len(self.sensor_dofs), 3, -1)
             So = self._recorded(So, Sa, effects)
         else:
             So = self._recorded(So, None, [(c, v) for c, v in effects if c.type != "sensor_axis"])
@@ -485,8 +550,9 @@ class Engine:
 
     def exact_check(self, effects: Sequence[tuple[Candidate, float]]) -> float:
         """Largest relative difference of the band's undamped frequencies between the Ritz model
-        and the sparse eigen-solution at the same parameters."""
-        structural = [(c, v) for c, v in effects if not c.changes_outputs_only]
+        and the sparse eigen-solution at the same parameters (a resonator, not in the sparse model,
+        left out of both)."""
+        structural = [(c, v) for c, v in effects if not c.changes_outputs_only and c.type not in RESONATOR_TYPES]
         space, und, _, _ = self.solve(structural, 0.0, 0.0)
         mult, _ = self.multipliers(space, structural)
         w2, _ = exact_modes(space.variant, mult, count=self.count)

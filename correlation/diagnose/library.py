@@ -24,7 +24,16 @@ itself (the hammer's calibration, one sensor's gain, sign, axis or mass):
 ``sensor_sign``     one sensor mounted reversed                  −1                         one value
 ``sensor_axis``     one sensor turned: it records another axis   the axis recorded (±1…3)   uniform on a grid
 ``sensor_mass``     one sensor heavier than declared             extra m (kg)               log-uniform 0.002–0.5
+``resonator``       a mass on a spring and a damper at one       m (kg), with companions    log-uniform, made
+                    test DOF: an unmodelled subsystem            f_a (Hz) and ζ_a           per lone test mode
 ==================  ===========================================  =========================  =================
+
+A **resonator** has three parameters: its mass (the candidate, ``resonator:<DOF>``), its
+tuning frequency and its damper's damping ratio (companion candidates of types
+``resonator_tuning`` and ``resonator_damping``, :attr:`Candidate.companions`), added to and
+taken out of a model together (:mod:`.stepwise`). It is not declared with the model: the
+diagnosis makes one per test mode that no model mode pairs and that a force at a test DOF
+reproduces (:func:`.subsystem.resonator_candidate`).
 
 Each candidate has a **level**: ``structure`` (every region), ``group`` (like parts: a target
 whose members hold mirror images of each other — both legs, all springs, both knees), ``region``
@@ -64,6 +73,7 @@ __all__ = [
     "Candidate",
     "EFFECT_TYPES",
     "STRUCTURAL_TYPES",
+    "SUBSYSTEM_TYPES",
     "TEST_TYPES",
     "LEVELS",
     "JOINT_TRANSLATIONAL",
@@ -79,7 +89,9 @@ __all__ = [
 STRUCTURAL_TYPES: tuple[str, ...] = ("stiffness", "mass", "joint", "spires", "added_mass", "bands", "damper", "region_damping")
 #: Faults of the test chain (the model is right, the test is not).
 TEST_TYPES: tuple[str, ...] = ("hammer_calibration", "sensor_gain", "sensor_sign", "sensor_axis", "sensor_mass")
-EFFECT_TYPES: tuple[str, ...] = STRUCTURAL_TYPES + TEST_TYPES
+#: An unmodelled subsystem's parameters (made by the diagnosis from a lone test mode, never declared).
+SUBSYSTEM_TYPES: tuple[str, ...] = ("resonator", "resonator_tuning", "resonator_damping")
+EFFECT_TYPES: tuple[str, ...] = STRUCTURAL_TYPES + TEST_TYPES + SUBSYSTEM_TYPES
 #: Levels, coarse to fine, and the test chain.
 LEVELS: tuple[str, ...] = ("structure", "group", "region", "point", "test")
 #: The target name of the whole structure.
@@ -101,7 +113,8 @@ PRIORS: Mapping[str, tuple[float, float]] = {
     "sensor_mass": (0.002, 0.5),
 }
 _UNITS = {"stiffness": "", "mass": "", "region_damping": "s/rad", "joint": "N·m/rad", "spires": "spires per end", "added_mass": "kg",
-          "bands": "N/m", "damper": "N·s/m", "hammer_calibration": "", "sensor_gain": "", "sensor_sign": "", "sensor_axis": "axis", "sensor_mass": "kg"}
+          "bands": "N/m", "damper": "N·s/m", "hammer_calibration": "", "sensor_gain": "", "sensor_sign": "", "sensor_axis": "axis", "sensor_mass": "kg",
+          "resonator": "kg", "resonator_tuning": "Hz", "resonator_damping": ""}
 
 
 @dataclass(frozen=True)
@@ -132,6 +145,13 @@ class Candidate:
         :data:`LEVELS`.
     sensor
         For a test fault of one sensor: the index of its channel among the test's references.
+    companions
+        Further parameters of the same hypothesis (a resonator's tuning), candidates of their
+        own that enter and leave a model with this one, before it.
+    attachment
+        For a resonator: the test DOF (:class:`~ema.DOF`) it is attached at.
+    initial
+        The value a fit starts from, if not the default (:meth:`start`).
     """
 
     type: str
@@ -148,6 +168,9 @@ class Candidate:
     members: tuple[str, ...] = ()
     level: str = "region"
     sensor: int = -1
+    companions: tuple["Candidate", ...] = ()
+    attachment: Any = None
+    initial: float | None = None
 
     def __post_init__(self) -> None:
         if self.type not in EFFECT_TYPES:
@@ -186,7 +209,8 @@ class Candidate:
 
     @property
     def damping(self) -> bool:
-        return self.type in ("damper", "region_damping")
+        """Whether it adds non-proportional damping (a damper, a lossy region, a resonator's damper)."""
+        return self.type in ("damper", "region_damping", "resonator")
 
     @property
     def variant_changing(self) -> bool:
@@ -207,9 +231,12 @@ class Candidate:
 
     def start(self) -> float:
         """The value a fit starts from: the null where it is finite and inside the range, else
-        the middle of the range (log scale), or the first grid value."""
+        the middle of the range (log scale), or the first grid value; ``initial`` if given
+        (within the range)."""
         if self.scale == "grid":
             return self.grid[0]
+        if self.initial is not None:
+            return min(max(float(self.initial), self.lower), self.upper)
         if 0 < self.null < math.inf and self.lower <= self.null <= self.upper:
             return self.null
         return math.sqrt(self.lower * self.upper)
@@ -277,6 +304,9 @@ _SENTENCES: Mapping[str, str] = {
     "sensor_sign": "sensor {target} mounted reversed (sign × −1)",
     "sensor_axis": "sensor {target} records axis {axis}, not its declared one",
     "sensor_mass": "sensor {target} {v:.3g} kg heavier than declared",
+    "resonator": "an unmodelled subsystem: a mass of {v:.3g} kg on a spring at {target}",
+    "resonator_tuning": "the resonator at {target} tuned to {v:.3g} Hz",
+    "resonator_damping": "the resonator at {target} damped at ζ = {v:.3g}",
 }
 
 

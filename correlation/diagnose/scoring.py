@@ -12,12 +12,13 @@ diagnosis against it (:func:`score_case`); :func:`score_suite` aggregates the fi
   tell the two apart at the truth (:func:`lookalike_truths`);
 - **null**: no gap reported and no subsystem (a false alarm otherwise);
 - **test faults**: the fault named as the test's (its type, and its sensor for one sensor's);
-- **out of the library**: reported as such (verdict "unexplained", or a test mode reported as an
-  unmodelled subsystem), and where: the top-ranked region of the diagnosis' "where" (or the
-  region of the subsystem it reports) overlaps the regions the truth changed, each judged at the
+- **out of the library**: reported as such (verdict "unexplained", a test mode reported as an
+  unmodelled subsystem, or a resonator selected: the subsystem as a candidate of its own), and
+  where: the top-ranked region of the diagnosis' "where" (or the region of the selected
+  resonator's attachment, else of the subsystem it reports) overlaps the regions the truth changed, each judged at the
   smallest part of the library that holds it (a motor by its foot: the library's resolution);
-- **spurious effects**: a selected effect that is no truth, or a reported unmodelled subsystem, in
-  any case whose truth is known;
+- **spurious effects**: a selected effect that is no truth (a selected resonator included), or a
+  reported unmodelled subsystem, in any case whose truth is known;
 - sizes (relative error, 90 % interval coverage) of the effects found right, the shrinkage of the
   gap (all modes and held out) in the cases diagnosed right, the confusion matrix of the true
   type against the first selected type.
@@ -167,7 +168,9 @@ def score_case(case: BlindCase, result: Mapping[str, Any], *, seconds: float = 0
     truth = [(e["type"], e["target"]) for e in case.effects]
     # a reported unmodelled subsystem is a claim about the structure: a flag when the truth is
     # out of the library, a false alarm in a null case, a spurious finding beside a known truth
-    claims_subsystem = bool(result.get("subsystems"))
+    # a selected resonator (a subsystem as a candidate of its own) is the same claim, with its place
+    resonators = [e for e in selected if e["type"] == "resonator"] if verdict == "explained" else []
+    claims_subsystem = bool(result.get("subsystems")) or bool(resonators)
     explained = verdict == "explained"
     predicted = selected[0]["type"] if explained and selected else ("unexplained" if verdict == "unexplained" else "none")
     top1 = both = flagged = false_alarm = group_right = fault_named = where_right = spurious = None
@@ -193,10 +196,12 @@ def score_case(case: BlindCase, result: Mapping[str, Any], *, seconds: float = 0
         spurious = bool(explained and any(not _fault_matches(case, s, sensor_names) for s in selected)) or claims_subsystem
     else:
         subsystems = result.get("subsystems", [])
-        flagged = verdict == "unexplained" or bool(subsystems)
+        flagged = verdict == "unexplained" or bool(subsystems) or bool(resonators)
         where = set(case.ool.get("where", [])) if case.ool else set()
         top = None
-        if subsystems and subsystems[0].get("region"):
+        if resonators and (resonators[0].get("attachment") or {}).get("region"):
+            top = resonators[0]["attachment"]["region"]
+        elif subsystems and subsystems[0].get("region"):
             top = subsystems[0]["region"]
         elif result["where"]["regions"]:
             top = result["where"]["regions"][0]["region"]

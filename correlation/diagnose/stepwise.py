@@ -27,6 +27,13 @@ bound is not accepted (an implausibly large effect: a sign of something outside 
 nor one that ends at its null (its predictions within one standard deviation per mode of the
 model without it: a rigid "flexible joint", a zero damper). At most ``max_effects`` effects.
 
+**Hypotheses of several parameters.** A candidate with companions (a resonator: its mass, its
+tuning, :mod:`.subsystem`) enters a trial with them (companions first, the candidate last, started
+where its own fit put them, with no grid search), and leaves the model with them; its prior is
+the candidate's. Such candidates are few (one per lone test mode) and are always fitted, never
+screened out: the evidence they carry (a test mode no other model pairs) is invisible to a
+first-order screen.
+
 **Backward check.** Once the forward steps end, each selected effect is taken out of the final
 model and the rest re-fitted: an effect whose removal costs less evidence than its entry
 threshold is dropped (the others explain what it did), and the check repeats.
@@ -272,6 +279,12 @@ def score_test(engine: Engine, obs: Observations, current: Fit, cand: Candidate,
     return best
 
 
+def _new_at_bound(fit: Fit) -> bool:
+    """Whether the trial's new candidate, or one of its companions, ended on its prior's bound."""
+    n = 1 + len(fit.effects[-1][0].companions)
+    return any(fit.at_bound[-n:])
+
+
 def _misfit(fit: Fit) -> float:
     return fit.chi2 / max(len(fit.residuals.modes), 1)
 
@@ -281,7 +294,7 @@ def _compatible(c: Candidate, chosen: Sequence[Candidate]) -> bool:
     spring's spires, one joint's stiffness or one band, not two faults of one sensor's sign
     or axis."""
     for d in chosen:
-        if d.name == c.name:
+        if d.name == c.name or d.name in {x.name for x in c.companions}:
             return False
         if c.type == d.type and c.type in ("bands", "spires", "joint") and set(c.members) & set(d.members):
             return False
@@ -295,19 +308,24 @@ def _fit_trial(c: Candidate, *, engine: Engine, obs: Observations, chosen: Seque
     """One step's trial: ``current``'s effects plus candidate ``c``, fitted (a pure function of
     its arguments, run here or on a Dask worker); the error text if its fit fails numerically
     (anything else is a bug and surfaces)."""
-    start = [v for _, v in current.effects] + [c.start()]
+    bundle = list(c.companions) + [c]
+    start = [v for _, v in current.effects] + [x.start() for x in bundle]
+    # a hypothesis of several parameters starts where its own fit put it (no grid over one of them)
+    search = [] if c.companions else [len(chosen)]
     try:
         with serial_blas():  # one BLAS thread, here and on a worker: the same arithmetic
-            return fit_effects(engine, obs, list(chosen) + [c], start=start, search=[len(chosen)], alpha=current.alpha, beta=current.beta,
+            return fit_effects(engine, obs, list(chosen) + bundle, start=start, search=search, alpha=current.alpha, beta=current.beta,
                                modes=modes, grid_points=grid_points)
     except NUMERICAL_FAILURES as err:
         return f"{type(err).__name__}: {err}"
 
 
 def _without(engine: Engine, obs: Observations, fit: Fit, k: int, modes: Sequence[int] | None) -> Fit | None:
-    """``fit`` with its effect ``k`` taken out and the rest re-fitted (None if that fails numerically)."""
-    rest = [c for j, (c, _) in enumerate(fit.effects) if j != k]
-    start = [v for j, (_, v) in enumerate(fit.effects) if j != k]
+    """``fit`` with its effect ``k`` (and its companions) taken out and the rest re-fitted (None if
+    that fails numerically)."""
+    out = {fit.effects[k][0].name} | {x.name for x in fit.effects[k][0].companions}
+    rest = [c for c, _ in fit.effects if c.name not in out]
+    start = [v for c, v in fit.effects if c.name not in out]
     try:
         with serial_blas():
             return fit_effects(engine, obs, rest, start=start, alpha=fit.alpha, beta=fit.beta, modes=modes, schedule=(4.0, 1.0))
@@ -336,9 +354,11 @@ def backward_check(engine: Engine, obs: Observations, fit: Fit, needed: Mapping[
     ``(name, evidence its removal cost, needed)``."""
     say = progress or (lambda msg: None)
     removed: list[tuple[str, float, float]] = []
-    while len(fit.effects) >= 2:
+    while len([c for c, _ in fit.effects if c.name in needed]) >= 2:
         losses = []
         for k, (c, _) in enumerate(fit.effects):
+            if c.name not in needed:  # a companion leaves with its candidate
+                continue
             rest = _without(engine, obs, fit, k, modes)
             if rest is not None:
                 losses.append((fit.log_evidence - rest.log_evidence - needed[c.name], k, rest))
@@ -389,14 +409,17 @@ def select_effects(
     for step in range(settings.max_effects):
         trials = []
         pool = [c for c in candidates if _compatible(c, chosen)]
-        if step == 0 and 0 < settings.first_screen < len(pool):
+        # hypotheses of several parameters are always fitted (see the module notes)
+        always = {c.name for c in pool if c.companions}
+        screenable = [c for c in pool if c.name not in always]
+        if step == 0 and 0 < settings.first_screen < len(screenable):
             # the first step fits the candidates a coarse profile or the score test finds most
             # promising (a full fit costs ~10 times a coarse profile)
-            keep = set(_screened(engine, obs, current, pool, modes)[: settings.first_screen])
+            keep = set(_screened(engine, obs, current, screenable, modes)[: settings.first_screen]) | always
             pool = [c for c in pool if c.name in keep]
         if step > 0 and settings.screen > 0:
             n_keep = max(settings.screen // step, 2)
-            keep = set(_screened(engine, obs, current, pool, modes)[:n_keep]) | set(first_rank[:n_keep])
+            keep = set(_screened(engine, obs, current, screenable, modes)[:n_keep]) | set(first_rank[:n_keep]) | always
             pool = [c for c in pool if c.name in keep]
         # a tqdm bar over the candidate fits when they run here (Dask has its own dashboard)
         fits = map_tasks(_fit_trial, pool, client=client, progress=client is None, shared={
@@ -426,7 +449,7 @@ def select_effects(
         odds = gains - np.array([needed[f.names[-1]] for f in trials])
         if step == 0:
             first_rank = [trials[k].names[-1] for k in np.argsort(-odds)]
-        admissible = [k for k, f in enumerate(trials) if not f.at_bound[-1]]
+        admissible = [k for k, f in enumerate(trials) if not _new_at_bound(f)]
         order = sorted(admissible, key=lambda k: -odds[k])
         if not order:
             k = int(np.argmax(odds))

@@ -15,6 +15,17 @@ For the identified pole ``λ`` the equation fixes ``a`` for every mass,
 ``λ``); the mass is the one whose residue scale ``|κ²|`` equals the identified residues'
 (the least-squares scale of the test's residues ``L ⊗ ψ`` on ``H_{o d} H_{i d}``). A resonator
 needs ``ω_a² > 0`` and ``ζ_a ≥ 0``: where no mass gives that, none is reported.
+
+**A candidate of its own.** :func:`resonator_candidate` turns that fit into a candidate of the
+selection (:mod:`.library`, type ``resonator``, level ``point``): its mass, its tuning
+frequency and its damping ratio are the parameters (the last two companion candidates),
+log-uniform over :data:`PRIOR_MASS` of the structure's mass, over the band and over
+:data:`PRIOR_DAMPING`, the fit above their start (its damping ratio comes from the nominal
+model's damping, which the selection re-fits: a held one would bias the mass and tuning). The engine (:class:`~correlation.diagnose.engine.Engine`)
+attaches it to the structure in its Ritz space, which then holds the static response to a
+force at the DOF (the residual flexibility this module adds to the receptance), so that its
+prediction holds the coupled modes — the structure's, shifted by the mass, and the
+resonator's own, which the ordinary pairing (MACX) pairs with the lone test mode.
 """
 
 from __future__ import annotations
@@ -27,10 +38,18 @@ from scipy.optimize import brentq
 
 from ema.synthesis import pole_factors, pole_residue_frf
 
-__all__ = ["fit_resonator"]
+__all__ = ["fit_resonator", "resonator_candidate", "PRIOR_MASS"]
 
 #: The masses searched, as a fraction of the structure's mass.
 MASS_RANGE = (1e-5, 1.0)
+#: The prior range of a resonator candidate's mass, as a fraction of the structure's mass
+#: (log-uniform): from a mass that moves no structural mode by more than the identification
+#: resolves to a tenth of the structure (a subsystem heavier than that is no "unmodelled detail").
+PRIOR_MASS = (1e-4, 0.1)
+#: The prior range of its tuning, as a fraction of the band's top (log-uniform), up to the top.
+PRIOR_TUNING_LOW = 0.02
+#: The prior range of its damping ratio (log-uniform).
+PRIOR_DAMPING = (1e-3, 0.3)
 
 
 def _receptance(psi_rows: np.ndarray, psi_d: np.ndarray, lam: np.ndarray, s: complex, *, lower: np.ndarray | None = None,
@@ -108,3 +127,25 @@ def fit_resonator(pred: Any, d: int, pole: complex, shape: np.ndarray, participa
     m = min(roots)
     p, q, _ = _resonator(m, s, h_dd, dh_dd)
     return {"mass_kg": m, "frequency_hz": math.sqrt(p) / (2 * math.pi), "damping_ratio": q / (2 * math.sqrt(p)), "residue_fit": fit}
+
+
+def resonator_candidate(dof: Any, resonator: dict[str, Any], *, total_mass: float, band_hz: tuple[float, float], point: str | None = None,
+                        region: str | None = None) -> Any:
+    """The resonator candidate attached at test DOF ``dof`` (:class:`~ema.DOF`), started at the
+    mass, tuning and damping ratio :func:`fit_resonator` found (``resonator``; within the
+    priors): the candidate ``resonator:<dof>`` (the mass, kg) with its companions, the tuning
+    (Hz) and the damping ratio. ``point`` and ``region`` (the located point and part) are what
+    the report names."""
+    from .library import Candidate
+
+    top = float(band_hz[1])
+    lo_f, hi_f = max(float(band_hz[0]), PRIOR_TUNING_LOW * top), top
+    target = str(dof)
+    where = f" (near {point}" + (f", in {region})" if region else ")") if point else (f" (in {region})" if region else "")
+    common = dict(level="point", attachment=dof, points=(point,) if point else (), members=(region,) if region else ())
+    tuning = Candidate("resonator_tuning", target, lo_f, hi_f, "Hz", math.inf, initial=float(resonator["frequency_hz"]),
+                       description=f"the tuning of a resonator at {target}{where}", **common)
+    damping = Candidate("resonator_damping", target, PRIOR_DAMPING[0], PRIOR_DAMPING[1], "", 0.0, initial=float(resonator["damping_ratio"]),
+                        description=f"the damping ratio of a resonator at {target}{where}", **common)
+    return Candidate("resonator", target, PRIOR_MASS[0] * total_mass, PRIOR_MASS[1] * total_mass, "kg", 0.0, companions=(tuning, damping),
+                     initial=float(resonator["mass_kg"]), description=f"a mass on a spring at {target}{where}: an unmodelled subsystem", **common)

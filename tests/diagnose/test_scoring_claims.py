@@ -44,3 +44,31 @@ def test_a_subsystem_flags_an_out_of_library_case():
     assert score_case(case, _result("explained")).flagged is False
     assert score_case(case, _result("explained", subsystems=SUBSYSTEM)).flagged is True
     assert score_case(case, _result("unexplained")).flagged is True
+
+
+def _resonator_row(region):
+    """A selected resonator as ``Diagnosis.effects()`` reports it (the subsystem as a candidate of its own)."""
+    return {"type": "resonator", "region": "1020+X", "value": 0.23, "interval_90": [0.2, 0.26], "score": 80.0, "level": "point", "size": 0.23,
+            "selected": True, "attachment": {"dof": "1020+X", "point": "hammer_14", "region": region},
+            "parameters": {"resonator_tuning": {"value": 8.1, "unit": "Hz", "uncertainty": 0.01, "interval_90": [8.08, 8.12]}}}
+
+
+def test_a_selected_resonator_flags_an_out_of_library_case_where_it_is_attached():
+    """An explained verdict whose effect is a resonator is the subsystem claim (flagged), and
+    "where" is its attachment's part — right at the truth's part, wrong elsewhere, whatever the
+    localisation ranks first."""
+    case = draw_case(21, 3)  # 0.227 kg tuned to 8.13 Hz at hammer_14, in motor_right
+    assert case.ool["type"] == "resonator" and case.ool["where"] == ["motor_right"]
+    right = score_case(case, _result("explained", [_resonator_row("motor_right")]))
+    assert right.flagged is True and right.where_right is True
+    wrong = score_case(case, _result("explained", [_resonator_row("top_beam")]))
+    assert wrong.flagged is True and wrong.where_right is False
+
+
+def test_a_selected_resonator_is_a_false_alarm_in_a_null_case_and_spurious_beside_a_truth():
+    null = draw_case(21, 0)
+    s = score_case(null, _result("explained", [_resonator_row("motor_right")]))
+    assert s.false_alarm is True and s.spurious is True
+    single = draw_case(21, 7)
+    s = score_case(single, _result("explained", [_row(single), _resonator_row("motor_right")]))
+    assert s.top1 is True and s.spurious is True
