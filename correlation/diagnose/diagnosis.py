@@ -300,6 +300,10 @@ class Diagnosis:
         What the diagnosis wants the reader to know (too few modes, indistinguishable candidates …).
     observations
         The test side as used.
+    lone_observations
+        The identified test modes set aside for having no counterpart in the nominal model
+        (lone modes: a subsystem's, or an artefact's; not those kept in the selection as a
+        resonator candidate's), or None.
     """
 
     verdict: str
@@ -317,6 +321,7 @@ class Diagnosis:
     aliases: tuple[dict, ...] = ()
     subsystems: tuple[dict, ...] = ()
     engine: Any = field(default=None, repr=False)
+    lone_observations: Observations | None = field(default=None, repr=False)
 
     @property
     def selected(self) -> tuple[tuple[Candidate, float], ...]:
@@ -653,6 +658,7 @@ def diagnose(
         pairs0 = pair_prediction(obs, pred0, max_df=LONE_DF)
         obs = obs.with_overlap(overlap_counts(obs, pred0, pairs0))
         lone = [i for i in range(obs.n_modes) if i not in pairs0]
+        lone_obs = None
         if lone:
             found = lone_modes(engine, obs, lone, cands, pred0, pairs0)
             mixed = [x for x in found if x["mixture_mac"] >= MIXTURE_MAC]
@@ -689,6 +695,8 @@ def diagnose(
                                                         point=x.get("point"), region=x.get("region")))
                         x["candidate"] = made[-1].name
                         kept.add(i)
+            # the lone modes set aside (not a resonator candidate's, which stay in the selection)
+            lone_obs = obs.select([i for i in lone if i not in kept])
             obs = obs.select([i for i in range(obs.n_modes) if i in pairs0 or i in kept])
             if made:
                 selection_cands = cands + tuple(made)
@@ -752,7 +760,7 @@ def diagnose(
     unexplained = _unexplained_report(obs, sel.final, sel.fit_check) if verdict == "unexplained" else {}
     timings["total_s"] = time.perf_counter() - t0
     return Diagnosis(verdict, where, sel, tuple(before), tuple(after), gap, tuple(notes), obs, tuple(twins), unexplained, timings, dict(identification or {}),
-                     tuple(aliases), tuple(subsystems), engine)
+                     tuple(aliases), tuple(subsystems), engine, lone_obs)
 
 
 def diagnose_folder(
