@@ -230,7 +230,9 @@ def ool_lookalike(diagnosis: Any, case: BlindCase) -> dict[str, Any] | None:
     threshold of two candidates the test cannot tell apart) *and* the two models pair the same
     identified modes: a test mode that one of them pairs and the other does not (a resonator's
     own mode, set aside by the diagnosis as a lone mode and paired by the truth) is a
-    difference the test sees. None when there is no out-of-library truth or no engine.
+    difference the test sees. A final model that holds a resonator (the subsystem as a
+    candidate of its own) is no in-library reading: never a look-alike. None when there is no
+    out-of-library truth or no engine.
 
     Returns ``{"lookalike", "distance", "distance_true_rayleigh", "unmatched", "n_modes",
     "alpha", "beta"}`` (``unmatched``: identified modes paired by exactly one of the two models,
@@ -257,7 +259,8 @@ def ool_lookalike(diagnosis: Any, case: BlindCase) -> dict[str, Any] | None:
     if lone is not None and lone.n_modes:
         unmatched += int(np.sum(_paired(residuals(lone, pred)) != _paired(residuals(lone, final.prediction))))
         n += lone.n_modes
-    look = bool(unmatched == 0 and d < diagnosis.selection.settings.distinct)
+    in_library = not any(c.type == "resonator" for c, _ in final.effects)
+    look = bool(in_library and unmatched == 0 and d < diagnosis.selection.settings.distinct)
     return {"lookalike": look, "distance": float(d), "distance_true_rayleigh": float(d_true), "unmatched": unmatched, "n_modes": int(n),
             "alpha": float(a), "beta": float(b)}
 

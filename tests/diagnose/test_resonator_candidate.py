@@ -152,3 +152,22 @@ def test_no_resonator_without_a_lone_mode(lab, effects):
         assert [r["name"] for r in d.effects() if r["selected"]][:1] == ["added_mass:foot_left"]
     else:
         assert d.verdict == "no significant gap"
+
+
+def test_a_final_model_with_a_resonator_is_no_in_library_look_alike(point_mass, monkeypatch):
+    """The scorer's look-alike check (:func:`~correlation.diagnose.scoring.ool_lookalike`) asks
+    whether an in-library model mimics an out-of-library truth; a selected resonator that
+    reproduces the truth is the subsystem found, not a look-alike. Here the "truth" is the
+    final model itself (distance 0, every mode paired alike): a look-alike by distance, refused
+    for its resonator."""
+    from types import SimpleNamespace
+
+    from correlation.diagnose import scoring
+
+    final = point_mass.selection.final
+    monkeypatch.setattr(scoring, "truth_engine", lambda engine, case: (point_mass.engine, list(final.effects)))
+    case = SimpleNamespace(ool={"type": "resonator", "point": "hammer_11", "mass": 0.3, "frequency_hz": 5.0, "where": ["motor_left"]},
+                           rayleigh=(final.alpha, final.beta), base="")
+    got = scoring.ool_lookalike(point_mass, case)
+    print(got)
+    assert got["unmatched"] == 0 and got["distance"] < 1e-6 and got["lookalike"] is False
