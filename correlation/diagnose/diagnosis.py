@@ -596,7 +596,8 @@ def diagnose(
     held_out
         Re-fit the selected effects without every third paired mode and report the gap on those.
     cache
-        Model-side cache shared between calls with the same nominal model (variants, Ritz spaces).
+        Model-side cache shared between calls with the same nominal model (variants, Ritz spaces;
+        each a pure function of its key: a call's result does not depend on the calls before it).
     client
         A Dask client (:func:`correlation.distributed.dask_client`): the candidate fits of each
         selection step run on its workers; the diagnosis is that of the serial run.

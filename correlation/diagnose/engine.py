@@ -11,7 +11,9 @@ sensors record, not the structure: they act on the prediction's participation at
 The prepared model, its variants and spaces are cached in a dictionary shared between engines
 (``cache``), keyed on the model's content (:func:`model_fingerprint`), the sensors and the
 candidates' elements — never on a file name: two models loaded from one file with different
-parameters are two entries.
+parameters are two entries — and, within an entry, on everything a variant or space is made of
+(its structural key and mode count; its directions as a set and its band), so that a cached
+value is the one this engine would build: a diagnosis never depends on the ones before it.
 """
 
 from __future__ import annotations
@@ -175,7 +177,11 @@ class Engine:
             self.mapping_axes = mapping.select(axes) if axes else None
         except InputError:
             self.mapping_axes = None
-        # model-side caches: variants and spaces depend on the model and the library only
+        # model-side caches shared between engines: the prepared model depends on the model, the
+        # sensors and the candidates' elements; a variant also on the number of modes solved
+        # (``count``), a space also on its directions (a set: built in one order) and on the band
+        # of its static corrections; every one a pure function of its key, so that what another
+        # diagnosis built before is what this one would build (enrichment stays in the engine)
         self._cache = cache if cache is not None else {}
         key = ("prepared", model_fingerprint(nominal), self.sensors, tuple(k for k in (_element_key(c) for c in self.candidates) if k))
         if key not in self._cache:
@@ -193,7 +199,7 @@ class Engine:
     # ---------------------------------------------------------------- variants
     def variant(self, key: tuple = ()) -> Variant:
         key = tuple(sorted(key))
-        hit = self._store["variants"].get(key)
+        hit = self._store["variants"].get((key, self.count))
         if hit is not None:
             return hit
         model = self.prepared
@@ -215,8 +221,8 @@ class Engine:
         if joints:
             _, phi = exact_modes(variant, {"K": {_joint_part(j, "r"): _JOINT_SOFT for j in joints}}, count=self.count)
             extra.append(phi)
-        self._store["variants"][key] = variant
-        self._store.setdefault("extra", {})[key] = extra
+        self._store["variants"][key, self.count] = variant
+        self._store.setdefault("extra", {})[key, self.count] = extra
         return variant
 
     def space(self, vkey: tuple, directions: Sequence[Direction]) -> Space:
@@ -225,12 +231,13 @@ class Engine:
         local = self._local.get(dkey)
         if local is not None:
             return local
-        hit = self._store["spaces"].get(dkey)
+        band = max(1.15 * self.band_hz[1], 1.0)
+        hit = self._store["spaces"].get((dkey, self.count, band))
         if hit is not None:
             return hit
         variant = self.variant(vkey)
-        space = build_space(variant, directions, band_hz=max(1.15 * self.band_hz[1], 1.0), extra=self._store.get("extra", {}).get(vkey, ()))
-        self._store["spaces"][dkey] = space
+        space = build_space(variant, directions, band_hz=band, extra=self._store.get("extra", {}).get((vkey, self.count), ()))
+        self._store["spaces"][dkey, self.count, band] = space
         return space
 
     def enrich(self, effects: Sequence[tuple[Candidate, float]], *, tolerance: float = RITZ_TOLERANCE) -> float:
@@ -246,7 +253,7 @@ class Engine:
         _, phi = exact_modes(space.variant, mult, count=self.count)
         dirs = self._directions_of([c for c, _ in effects])
         dkey = (space.variant.key, tuple(sorted((d.matrix, d.parts) for d in dirs)))
-        base = list(self._store.get("extra", {}).get(space.variant.key, ()))
+        base = list(self._store.get("extra", {}).get((space.variant.key, self.count), ()))
         extra = base + list(self._extra.get(dkey, [])) + [phi]
         self._extra[dkey] = extra[len(base):]
         self._local[dkey] = build_space(space.variant, dirs, band_hz=max(1.15 * self.band_hz[1], 1.0), extra=extra)
@@ -255,13 +262,28 @@ class Engine:
         return err
 
     def _selection(self, variant: Variant, which: str) -> Any:
+        return self._selection_keyed(variant, which)[0]
+
+    def _selection_keyed(self, variant: Variant, which: str) -> tuple[Any, tuple]:
+        """The reduced-DOF selection of the test DOFs (``"test"``), the sensors (``"out"``) or
+        every axis of the sensors' nodes (``"axes"``), and a key of its content: the spaces are
+        shared between engines, whose DOF labels may map onto other FE DOFs (another geometry)."""
         key = (variant.key, which)
         hit = self._selections.get(key)
         if hit is None:
             mapping = {"test": self.mapping_test, "out": self.mapping_out, "axes": self.mapping_axes}[which]
-            hit = variant.selection(mapping)
+            S = variant.selection(mapping)
+            h = hashlib.sha256(repr(S.shape).encode())
+            for a in (S.indptr, S.indices, S.data):
+                h.update(np.ascontiguousarray(a).tobytes())
+            hit = (S, (which, h.hexdigest()))
             self._selections[key] = hit
         return hit
+
+    def _rows(self, space: Space, which: str) -> np.ndarray:
+        """``S V``: the selection ``which`` (:meth:`_selection_keyed`) in ``space``'s coordinates."""
+        S, key = self._selection_keyed(space.variant, which)
+        return space.at(key, S)
 
     # -------------------------------------------------------------- the model
     def leaves(self, region: str, parts: Mapping[str, Any]) -> list[str]:
@@ -429,14 +451,14 @@ class Engine:
         else:
             dm = damped_modes(und, D, basis)
         keep = np.flatnonzero((dm.frequency <= 1.3 * hi) & (dm.frequency >= 0.5 * lo))
-        St = space.at(("test", space.variant.key, self.test_dofs), self._selection(space.variant, "test"))
+        St = self._rows(space, "test")
         shapes = St @ dm.shapes[:, keep]
         axes = None
         if self.mapping_out is not None:
-            So = space.at(("out", space.variant.key, self.sensor_dofs), self._selection(space.variant, "out"))
+            So = self._rows(space, "out")
             outs = So @ dm.shapes[:, keep]
             if self.mapping_axes is not None and (with_axes or any(c.type == "sensor_axis" for c, _ in effects)):
-                Sa = space.at(("axes", space.variant.key), self._selection(space.variant, "axes"))
+                Sa = self._rows(space, "axes")
                 axes = (Sa @ dm.shapes[:, keep]).reshape(len(self.sensor_dofs), 3, keep.size)
         else:
             outs = np.zeros((0, keep.size), dtype=complex)
@@ -472,10 +494,10 @@ class Engine:
         if self.mapping_out is None:
             raise InputError("no sensor DOFs: the model FRFs need them", field="sensor_dofs")
         space, und, D, _ = self.solve(effects, alpha, beta)
-        So = space.at(("out", space.variant.key, self.sensor_dofs), self._selection(space.variant, "out"))
-        St = space.at(("test", space.variant.key, self.test_dofs), self._selection(space.variant, "test"))
+        So = self._rows(space, "out")
+        St = self._rows(space, "test")
         if any(c.type == "sensor_axis" for c, _ in effects) and self.mapping_axes is not None:
-            Sa = space.at(("axes", space.variant.key), self._selection(space.variant, "axes")).reshape(len(self.sensor_dofs), 3, -1)
+            Sa = self._rows(space, "axes").reshape(len(self.sensor_dofs), 3, -1)
             So = self._recorded(So, Sa, effects)
         else:
             So = self._recorded(So, None, [(c, v) for c, v in effects if c.type != "sensor_axis"])

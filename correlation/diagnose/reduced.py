@@ -260,7 +260,15 @@ def build_space(
     extra: Iterable[np.ndarray] = (),
 ) -> Space:
     """The Ritz space of ``variant``: its modes, the static corrections of the modes below
-    ``band_hz`` for each direction, and any ``extra`` vectors (reduced DOFs, ``n × k``)."""
+    ``band_hz`` for each direction, and any ``extra`` vectors (reduced DOFs, ``n × k``).
+
+    The directions are taken in one canonical order (by matrix and parts), so that the space is
+    a function of the *set* of directions: the M-orthonormalisation keeps nearly dependent
+    corrections (down to :func:`_orthonormal`'s ``rtol``), whose combinations round-off fixes only
+    to ~ε/rtol, and two orders of the same set gave Ritz frequencies 2.6e-7 apart (the lab model,
+    the structure's and the springs' stiffness) — so that a space cached for one order and
+    reused for the other made a diagnosis depend on the one before it."""
+    directions = sorted(directions, key=lambda d: (d.matrix, d.parts))
     omega_band = _TWO_PI * band_hz
     band = np.flatnonzero(variant.omega2 <= omega_band**2)
     phi_b = variant.phi[:, band]

@@ -395,8 +395,10 @@ _TASK_CACHE: dict = {}
 def run_blind_task(task: BlindTask) -> tuple[CaseScore, dict[str, Any]]:
     """Draw, simulate, diagnose and score case ``task.index`` of suite ``task.seed``: the pure
     per-case function of the blind suite, the same on this process and on a Dask worker (the
-    process-wide cache only memoises the nominal model's variants and Ritz spaces; BLAS runs on
-    one thread, so that the arithmetic is the same everywhere)."""
+    process-wide cache only memoises the nominal model's variants and Ritz spaces, each a pure
+    function of its key — :class:`~.engine.Engine` — so that a case diagnosed after others is the
+    case diagnosed alone, bit for bit; BLAS runs on one thread, so that the arithmetic is the same
+    everywhere)."""
     import warnings
 
     from ema.threads import serial_blas
