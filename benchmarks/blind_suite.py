@@ -10,7 +10,9 @@ effect types, the figures against the targets of issues 7 and 14, and as its las
 object (``n_campaigns``, ``single_top1``, ``group_level_right``, ``double_both``,
 ``null_false_alarm``, ``test_fault_named``, ``out_of_library_flagged``, ``ool_where_right``,
 ``spurious_rate``, ``size_err_median``, ``interval_coverage``, ``shrink_median``,
-``shrink_held_out_median``, ``n_by_kind``, ``by_kind``, ``confusion``, ``total_s`` and more).
+``shrink_held_out_median``, ``n_by_kind``, ``by_kind``, ``confusion``, ``total_s``, and
+``single_top1_resolved``, ``double_both_resolved``, ``n_unresolved`` — top-1 and both of two over
+the cases whose truths the test resolves, beside the figures over all cases — and more).
 ``--campaign`` draws the suite for another structure's base campaign (default: the shipped lab
 campaign of Rollo). Each case is a pure function of ``(seed, index)``
 (:func:`correlation.diagnose.scoring.run_blind_task`); the cases run through
@@ -108,6 +110,8 @@ def main(argv: list[str] | None = None) -> int:
             found += f" (where {'right' if score.where_right else 'wrong'})"
         if score.spurious:
             found += " [spurious]"
+        if score.resolved is False:
+            found += f" [truth unresolved: {min(score.resolution):.2f} σ]"
         print(f"{case.index:3d} {case.kind:<15} truth: {truth:<60} → {score.verdict:<19} {found:<60} {mark[ok]:<4} {score.seconds:5.1f} s", flush=True)
 
     if scheduler is None:
@@ -142,6 +146,11 @@ def main(argv: list[str] | None = None) -> int:
             met = "met" if target[0] <= v <= target[1] else "NOT met"
         print(f"{key:<24} {_fmt(v):>8} {d['by_kind'].get(key, ''):>7}   {op} {target}   {met}")
     print(f"size_err_median          {_fmt(d['size_err_median']):>8}")
+    print(f"over the {d['n_unresolved']} cases' truths the test does not resolve (< 3 σ on every identified mode) left out, beside the figures above:")
+    for key in ("single_top1_resolved", "double_both_resolved"):
+        op, target = TARGETS[key.removesuffix("_resolved")]
+        v = d.get(key)
+        print(f"{key:<24} {_fmt(v):>8} {d['by_kind'].get(key, ''):>7}   {op} {target}   {'n/a' if v is None else ('met' if v >= target else 'NOT met')}")
     d["scheduler"] = args.scheduler
     d["workers"] = args.workers if scheduler is not None else 1
     d["seed"] = args.seed

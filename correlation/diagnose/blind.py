@@ -25,7 +25,8 @@ in the model file, or made from its parts), so that nothing here names a part of
   rubber —, whose modulus is that candidate's stiffness: a truth in the library).
 
 **Sizes, from noticeable to large.** A structural effect's size is drawn as the gap it opens on
-the most-affected model mode above three spectral lines: log-uniform 0.5–30 % (Table 1 of the
+the most-affected model mode between three spectral lines and the band's top (a mode above the
+band is seen by no FRF line): log-uniform 0.5–30 % (Table 1 of the
 paper: Num./Exp. differ by up to 42 %), converted to a parameter value by bisection on a reduced
 model; a damping effect raises the most-affected mode's damping ratio by 30–200 %, log-uniform
 (at least 3 standard deviations of an identified damping ratio, a few % to 10 %); spires
@@ -182,7 +183,7 @@ class Generator:
     def gap(self, engine: Any, effects: Sequence[tuple[Any, float]], alpha: float, beta: float, damping: bool) -> float:
         base = engine.predict([], alpha, beta)
         pred = engine.predict(list(effects), alpha, beta)
-        return _largest_gap(base, pred, self.gap_from_hz, damping)
+        return _largest_gap(base, pred, (self.gap_from_hz, self.band[1]), damping)
 
     def value_for_gap(self, engine: Any, cand: Any, target: float, sign: int, alpha: float, beta: float) -> float | None:
         """Bisection in the candidate's log parameter for the value whose gap equals ``target``;
@@ -428,13 +429,16 @@ def generator(campaign_path: str | Path | None = None) -> Generator:
     return _GENERATORS[key]
 
 
-def _largest_gap(base: Any, pred: Any, from_hz: float, damping: bool) -> float:
+def _largest_gap(base: Any, pred: Any, span_hz: tuple[float, float], damping: bool) -> float:
+    """The largest relative change (frequency, or damping ratio) of a nominal mode inside the
+    span the test measures — from three spectral lines to the band's top: a mode above the band
+    is computed by the reduced model but no FRF line sees it — against its nearest changed mode."""
     f0, z0 = base.frequency, base.damping
     f, z = pred.frequency, pred.damping
     out = 0.0
     if f.size == 0:
         return out
-    for i in np.flatnonzero(f0 >= from_hz):
+    for i in np.flatnonzero((f0 >= span_hz[0]) & (f0 <= span_hz[1])):
         j = int(np.argmin(np.abs(f - f0[i]) / f0[i]))
         out = max(out, abs(z[j] - z0[i]) / z0[i] if damping else abs(f[j] - f0[i]) / f0[i])
     return out
@@ -442,11 +446,11 @@ def _largest_gap(base: Any, pred: Any, from_hz: float, damping: bool) -> float:
 
 def _model_gap(gen: Generator, model: Any, alpha: float, beta: float) -> float:
     """The largest relative frequency change of a changed model's modes against the nominal's
-    (each nominal mode above three spectral lines against its nearest)."""
+    (each nominal mode the test measures against its nearest, :func:`_largest_gap`)."""
     from .library import Candidate
 
     engine = gen.hidden_engine(model, [Candidate("stiffness", "structure", 0.3, 3.0, "", 1.0, members=tuple(sorted({b.region for b in model.structure.beams})))])
-    return _largest_gap(gen.engine.predict([], alpha, beta), engine.predict([], alpha, beta), gen.gap_from_hz, False)
+    return _largest_gap(gen.engine.predict([], alpha, beta), engine.predict([], alpha, beta), (gen.gap_from_hz, gen.band[1]), False)
 
 
 def _structure_mass(model: Any) -> float:

@@ -9,7 +9,9 @@ diagnosis against it (:func:`score_case`); :func:`score_suite` aggregates the fi
 - **in the library** (``single``, ``double``): the first selected effect is the true one (type
   and target: top-1), group- and structure-level truths found at that level, both of two found;
   a selected effect stands for a truth it reports as a look-alike only where the test cannot
-  tell the two apart at the truth (:func:`lookalike_truths`);
+  tell the two apart at the truth (:func:`lookalike_truths`); top-1 and both of two are also
+  given over the cases whose every truth the test resolves (≥ 3 σ on some identified mode,
+  :func:`truth_resolution`) — never instead of the figures over all cases;
 - **null**: no gap reported and no subsystem (a false alarm otherwise);
 - **test faults**: the fault named as the test's (its type, and its sensor for one sensor's);
 - **out of the library**: reported as such (verdict "unexplained", or a test mode reported as an
@@ -34,10 +36,14 @@ import numpy as np
 
 from .blind import _DAMPING_TYPES, KINDS, BlindCase, draw_case, generator, read_sealed, simulate_case
 
-__all__ = ["CaseScore", "score_case", "lookalike_truths", "run_case", "BlindTask", "run_blind_task", "run_suite", "SuiteScore", "score_suite"]
+__all__ = ["CaseScore", "score_case", "lookalike_truths", "truth_resolution", "RESOLVED_SIGMA", "run_case", "BlindTask", "run_blind_task", "run_suite", "SuiteScore", "score_suite"]
 
 #: A test fault's value is right within this relative error (a sign or an axis exactly).
 _FAULT_RTOL = 0.05
+#: A truth the test resolves changes some identified mode's frequency, damping, shape or
+#: participation by at least this many standard deviations (the issue's "a gap the
+#: identification resolves": ≥ 3 σ on at least one mode).
+RESOLVED_SIGMA = 3.0
 
 
 @dataclass(frozen=True)
@@ -75,7 +81,14 @@ class CaseScore:
     where_right: bool | None = None
     spurious: bool | None = None
     level: str = ""
+    resolution: tuple[float, ...] = ()
     detail: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def resolved(self) -> bool | None:
+        """Whether the test resolves every library truth (:func:`truth_resolution`); None
+        where that was not computed or the case has none."""
+        return all(r >= RESOLVED_SIGMA for r in self.resolution) if self.resolution else None
 
 
 def _shrink_of(gap: Mapping[str, Any], damping_only: bool) -> tuple[float | None, float | None]:
@@ -153,11 +166,46 @@ def lookalike_truths(diagnosis: Any, case: BlindCase) -> dict[tuple[str, str], d
     return out
 
 
+def truth_resolution(diagnosis: Any, case: BlindCase) -> tuple[float, ...]:
+    """How far each library truth of a case moves what the test identified: the largest change,
+    in standard deviations, of an identified mode's frequency, damping, shape or participation
+    residual between the model with every truth (at its true value) and the model without that
+    one, each with α and β re-fitted to the damping (:func:`~.fit.profiled`), over every
+    identified mode (a mode paired in one model and not in the other counts as infinitely
+    changed). Below :data:`RESOLVED_SIGMA` the test does not resolve the truth — it sits on
+    modes the identification did not find, or below their uncertainty — and no diagnosis can
+    find it: the suite reports its figures over all cases and over the resolved ones. The
+    shape and participation residuals are magnitudes, so their change bounds the shape's below.
+    Empty for a case without library truths (null, test fault, out of the library)."""
+    from .fit import profiled
+
+    engine = getattr(diagnosis, "engine", None)
+    if engine is None or not case.effects:
+        return ()
+    obs = diagnosis.observations
+    final = diagnosis.selection.final
+    by_key = {(c.type, c.target): c for c in engine.candidates}
+    truths = [(by_key[(e["type"], e["target"])], float(e["value"])) for e in case.effects if (e["type"], e["target"]) in by_key]
+    if len(truths) != len(case.effects):
+        return ()
+    _, with_all, _, _ = profiled(engine, obs, truths, final.alpha, final.beta, None)
+    out = []
+    for k in range(len(truths)):
+        _, without, _, _ = profiled(engine, obs, [t for j, t in enumerate(truths) if j != k], final.alpha, final.beta, None)
+        a, b = with_all.raw, without.raw
+        one_only = np.isnan(a).any(axis=1) != np.isnan(b).any(axis=1)
+        both = ~(np.isnan(a).any(axis=1) | np.isnan(b).any(axis=1))
+        change = float(np.max(np.abs(a[both] - b[both]))) if both.any() else 0.0
+        out.append(float("inf") if one_only.any() else change)
+    return tuple(out)
+
+
 def score_case(case: BlindCase, result: Mapping[str, Any], *, seconds: float = 0.0,
-               lookalikes: Mapping[tuple[str, str], Mapping[str, Any]] | None = None) -> CaseScore:
+               lookalikes: Mapping[tuple[str, str], Mapping[str, Any]] | None = None, resolution: Sequence[float] = ()) -> CaseScore:
     """Score a diagnosis (``Diagnosis.to_dict()``) against the case's truth. ``lookalikes``
     (:func:`lookalike_truths`) maps a selected effect to the truth the test cannot tell it from:
-    it is scored as that truth."""
+    it is scored as that truth; ``resolution`` (:func:`truth_resolution`) is how far each truth
+    moves what the test identified (σ), kept with the score."""
     gen = generator(case.base or None)
     verdict = str(result["verdict"])
     selected = [e for e in result["effects"] if e["selected"]]
@@ -227,7 +275,7 @@ def score_case(case: BlindCase, result: Mapping[str, Any], *, seconds: float = 0
         types, targets = (), ()
     return CaseScore(
         case.name, case.kind, verdict, types, targets, found, top1, both, flagged, false_alarm, tuple(errors), tuple(covered), shrink, shrink_ho,
-        float(seconds), predicted, group_right, fault_named, where_right, spurious, level,
+        float(seconds), predicted, group_right, fault_named, where_right, spurious, level, tuple(float(r) for r in resolution),
         {"selected": [{k: s[k] for k in ("type", "region", "value", "interval_90", "score", "level")} for s in selected],
          "truth": [dict(e) for e in case.effects], "fault": None if case.fault is None else dict(case.fault),
          "ool": None if case.ool is None else dict(case.ool), "subsystems": list(result.get("subsystems", [])),
@@ -255,7 +303,7 @@ def run_case(case: BlindCase, workdir: str | Path, *, cache: dict | None = None,
     result = diagnosis.to_dict()
     t2 = time.perf_counter()
     sealed = read_sealed(folder)
-    score = score_case(sealed, result, seconds=t2 - t0, lookalikes=lookalike_truths(diagnosis, sealed))
+    score = score_case(sealed, result, seconds=t2 - t0, lookalikes=lookalike_truths(diagnosis, sealed), resolution=truth_resolution(diagnosis, sealed))
     if not keep:
         shutil.rmtree(folder, ignore_errors=True)
         for p in (truth_path_for(folder), sealed_path_for(folder)):
@@ -328,6 +376,9 @@ class SuiteScore:
     spurious_rate: float | None = None
     n_by_kind: Mapping[str, int] = field(default_factory=dict)
     by_kind: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    single_top1_resolved: float | None = None
+    double_both_resolved: float | None = None
+    n_unresolved: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -366,8 +417,10 @@ def score_suite(scores: Sequence[CaseScore], *, total_s: float = 0.0) -> SuiteSc
         confusion[row][s.predicted_type] = confusion[row].get(s.predicted_type, 0) + 1
     pick = {
         "single_top1": [s.top1 for s in scores if s.kind == "single"],
+        "single_top1_resolved": [s.top1 for s in scores if s.kind == "single" and s.resolved is not False],
         "group_level_right": [s.group_right for s in scores],
         "double_both": [s.both for s in scores if s.kind == "double"],
+        "double_both_resolved": [s.both for s in scores if s.kind == "double" and s.resolved is not False],
         "null_false_alarm": [s.false_alarm for s in scores if s.kind == "null"],
         "test_fault_named": [s.fault_named for s in scores if s.kind == "test_fault"],
         "out_of_library_flagged": [s.flagged for s in scores if s.kind == "out_of_library"],
@@ -396,4 +449,7 @@ def score_suite(scores: Sequence[CaseScore], *, total_s: float = 0.0) -> SuiteSc
         spurious_rate=_rate(pick["spurious_rate"]),
         n_by_kind=n_by_kind,
         by_kind={k: _count(v) for k, v in pick.items()},
+        single_top1_resolved=_rate(pick["single_top1_resolved"]),
+        double_both_resolved=_rate(pick["double_both_resolved"]),
+        n_unresolved=sum(1 for s in scores if s.resolved is False),
     )

@@ -8,7 +8,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from correlation.diagnose.blind import _material_name, generator
+from types import SimpleNamespace
+
+from correlation.diagnose.blind import _largest_gap, _material_name, generator
 
 
 class _Choosing:
@@ -48,3 +50,14 @@ def test_a_material_across_parts_no_candidate_holds_is_out_of_the_library(gen):
     drawn = [d for d in draws if d is not None]
     assert drawn, draws
     assert all(d["type"] == "material" and d["where"] == where and d["gap"] >= 0.005 for d in drawn)
+
+
+def test_the_gap_is_measured_on_the_modes_the_test_measures_only():
+    """Three spectral lines to the band's top: a mode below (a suspension mode) or above the band
+    (computed by the reduced model, seen by no FRF line) does not size an effect."""
+    base = SimpleNamespace(frequency=np.array([0.3, 5.0, 20.0, 45.0]), damping=np.array([0.2, 0.02, 0.03, 0.05]))
+    pred = SimpleNamespace(frequency=np.array([0.45, 5.05, 20.0, 50.0]), damping=np.array([0.2, 0.03, 0.03, 0.05]))
+    assert _largest_gap(base, pred, (0.75, 40.0), False) == pytest.approx(0.01, rel=1e-12)
+    assert _largest_gap(base, pred, (0.75, 40.0), True) == pytest.approx(0.5, rel=1e-12)
+    # the span's ends count: the 45 Hz mode's 11 % once the band reaches it
+    assert _largest_gap(base, pred, (0.75, 45.0), False) == pytest.approx(5.0 / 45.0, rel=1e-12)

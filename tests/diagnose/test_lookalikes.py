@@ -13,7 +13,7 @@ import pytest
 
 from correlation.diagnose import diagnosis as D
 from correlation.diagnose.fit import fit_effects
-from correlation.diagnose.scoring import lookalike_truths
+from correlation.diagnose.scoring import RESOLVED_SIGMA, lookalike_truths, truth_resolution
 
 from diag_helpers import synthetic_test
 
@@ -68,3 +68,22 @@ def test_a_joint_fit_of_look_alikes_reports_the_combination_not_the_numbers(lab,
     chosen = legs_softer.selection.final.effects[0][0].name
     row = next(e for e in d.to_dict()["effects"] if e["name"] == chosen)
     assert row["identifiable"] is False
+
+
+def test_the_scorer_measures_how_far_a_truth_moves_what_the_test_identified(legs_softer):
+    """``truth_resolution``: the largest change a truth makes on an identified mode, in σ. Both
+    legs × 0.93 moves the leg modes' frequencies 3.6 % (hundreds of σ); × 0.99999 moves them
+    5e-6 — well below one σ of a frequency known to ~1e-4 — and is not resolved."""
+    legs = lambda v: SimpleNamespace(effects=[{"type": "stiffness", "target": "legs", "value": v}])  # noqa: E731
+    (big,) = truth_resolution(legs_softer, legs(0.93))
+    (tiny,) = truth_resolution(legs_softer, legs(0.99999))
+    # measured: 182.2 σ and 0.0256 σ
+    assert big == pytest.approx(182.2, rel=0.05) and tiny == pytest.approx(0.0256, rel=0.05), (big, tiny)
+    # linear in the size for a small change: ten times the size, ten times the change
+    (ten,) = truth_resolution(legs_softer, legs(0.9999))
+    assert ten / tiny == pytest.approx(10.0, rel=0.02), (ten, tiny)
+    # each of two truths is measured beside the other; a truth outside the library: not computed
+    both = truth_resolution(legs_softer, SimpleNamespace(effects=[{"type": "stiffness", "target": "legs", "value": 0.93},
+                                                                  {"type": "stiffness", "target": "top_beam", "value": 0.99999}]))
+    assert both[0] > 100.0 and both[1] < RESOLVED_SIGMA, both
+    assert truth_resolution(legs_softer, SimpleNamespace(effects=[{"type": "stiffness", "target": "no_such_part", "value": 0.9}])) == ()
