@@ -14,9 +14,10 @@ diagnosis against it (:func:`score_case`); :func:`score_suite` aggregates the fi
   :func:`truth_resolution`) — never instead of the figures over all cases;
 - **null**: no gap reported and no subsystem (a false alarm otherwise);
 - **test faults**: the fault named as the test's (its type, and its sensor for one sensor's);
-- **out of the library**: reported as such (verdict "unexplained", or a test mode reported as an
-  unmodelled subsystem), and where: the top-ranked region of the diagnosis' "where" (or the
-  region of the subsystem it reports) overlaps the regions the truth changed, each judged at the
+- **out of the library**: reported as such (verdict "unexplained", a test mode reported as an
+  unmodelled subsystem, or a resonator selected: the subsystem as a candidate of its own), and
+  where: the top-ranked region of the diagnosis' "where" (or the region of the selected
+  resonator's attachment, else of the subsystem it reports) overlaps the regions the truth changed, each judged at the
   smallest part of the library that holds it (a motor by its foot: the library's resolution);
   and whether the test can see past the library at all (:func:`ool_lookalike`): the true
   model's own prediction (the generator's changed model on an engine like the diagnosis', its
@@ -26,8 +27,8 @@ diagnosis against it (:func:`score_case`); :func:`score_suite` aggregates the fi
   diagnosis can flag (a material of a part read as that part's stiffness, a resonator far
   above the band as a mass). The flag rate is reported over every out-of-library case and over
   the distinguishable ones (look-alikes out, flagged or not), with the look-alikes' count;
-- **spurious effects**: a selected effect that is no truth, or a reported unmodelled subsystem, in
-  any case whose truth is known;
+- **spurious effects**: a selected effect that is no truth (a selected resonator included), or a
+  reported unmodelled subsystem, in any case whose truth is known;
 - sizes (relative error, 90 % interval coverage) of the effects found right, the shrinkage of the
   gap (all modes and held out) in the cases diagnosed right, the confusion matrix of the true
   type against the first selected type.
@@ -277,7 +278,9 @@ def ool_lookalike(diagnosis: Any, case: BlindCase) -> dict[str, Any] | None:
     threshold of two candidates the test cannot tell apart) *and* the two models pair the same
     identified modes: a test mode that one of them pairs and the other does not (a resonator's
     own mode, set aside by the diagnosis as a lone mode and paired by the truth) is a
-    difference the test sees. None when there is no out-of-library truth or no engine.
+    difference the test sees. A final model that holds a resonator (the subsystem as a
+    candidate of its own) is no in-library reading: never a look-alike. None when there is no
+    out-of-library truth or no engine.
 
     Returns ``{"lookalike", "distance", "distance_true_rayleigh", "unmatched", "n_modes",
     "alpha", "beta"}`` (``unmatched``: identified modes paired by exactly one of the two models,
@@ -304,7 +307,8 @@ def ool_lookalike(diagnosis: Any, case: BlindCase) -> dict[str, Any] | None:
     if lone is not None and lone.n_modes:
         unmatched += int(np.sum(_paired(residuals(lone, pred)) != _paired(residuals(lone, final.prediction))))
         n += lone.n_modes
-    look = bool(unmatched == 0 and d < diagnosis.selection.settings.distinct)
+    in_library = not any(c.type == "resonator" for c, _ in final.effects)
+    look = bool(in_library and unmatched == 0 and d < diagnosis.selection.settings.distinct)
     return {"lookalike": look, "distance": float(d), "distance_true_rayleigh": float(d_true), "unmatched": unmatched, "n_modes": int(n),
             "alpha": float(a), "beta": float(b)}
 
@@ -327,7 +331,9 @@ def score_case(case: BlindCase, result: Mapping[str, Any], *, seconds: float = 0
     truth = [(e["type"], e["target"]) for e in case.effects]
     # a reported unmodelled subsystem is a claim about the structure: a flag when the truth is
     # out of the library, a false alarm in a null case, a spurious finding beside a known truth
-    claims_subsystem = bool(result.get("subsystems"))
+    # a selected resonator (a subsystem as a candidate of its own) is the same claim, with its place
+    resonators = [e for e in selected if e["type"] == "resonator"] if verdict == "explained" else []
+    claims_subsystem = bool(result.get("subsystems")) or bool(resonators)
     explained = verdict == "explained"
     predicted = selected[0]["type"] if explained and selected else ("unexplained" if verdict == "unexplained" else "none")
     top1 = both = flagged = false_alarm = group_right = fault_named = where_right = spurious = None
@@ -353,10 +359,12 @@ def score_case(case: BlindCase, result: Mapping[str, Any], *, seconds: float = 0
         spurious = bool(explained and any(not _fault_matches(case, s, sensor_names) for s in selected)) or claims_subsystem
     else:
         subsystems = result.get("subsystems", [])
-        flagged = verdict == "unexplained" or bool(subsystems)
+        flagged = verdict == "unexplained" or bool(subsystems) or bool(resonators)
         where = set(case.ool.get("where", [])) if case.ool else set()
         top = None
-        if subsystems and subsystems[0].get("region"):
+        if resonators and (resonators[0].get("attachment") or {}).get("region"):
+            top = resonators[0]["attachment"]["region"]
+        elif subsystems and subsystems[0].get("region"):
             top = subsystems[0]["region"]
         elif result["where"]["regions"]:
             top = result["where"]["regions"][0]["region"]
