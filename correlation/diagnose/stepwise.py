@@ -30,8 +30,8 @@ joint, or both ankles'; model-file groups, sets and mirror pairs alike, :func:`.
 is fitted in their place, one parameter for n, with the same priors, and the members stay only
 if the posterior odds say so: splitting must gain ``Σ needed[member] − needed[group]`` of log
 evidence (about one entry for two members, about nothing for one — the better of the two).
-Seed 21's case 40 (both hips' joints at 5542 N·m/rad, the group not screened in) was one hip at
-2719; it is now the group at 5458.
+Seed 21's case 40 as drawn at commit a9ed609 (both hips' joints at 5542 N·m/rad, the group not
+screened in) was one hip at 2719; it is now the group at 5458.
 
 **Stepwise selection.** Starting from the null model, every remaining candidate is added in turn
 and fitted together with the effects already chosen (and α, β) — at the first step those a

@@ -83,7 +83,7 @@ def test_the_screen_gives_every_level_its_share():
 
 
 @pytest.mark.parametrize("truth, expect", [
-    # both hips' joints at 5542 N·m/rad (seed 21's case 40): one hip alone at ≈ 2700 explains most
+    # both hips' joints at 5542 N·m/rad (seed 21's case 40 as drawn at a9ed609): one hip alone at ≈ 2700 explains most
     # of it, the group in its place more → the group
     ([("joint:hip_joints", 5542.0)], "joint:hip_joints"),
     # the left hip alone at 2719: the group in its place explains less → the member stays
