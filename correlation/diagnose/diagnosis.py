@@ -260,7 +260,8 @@ def _companion_fields(fit: Fit, k: int) -> dict[str, Any]:
                               "interval_90": [float(v) for v in fit.interval[j]]}
     out: dict[str, Any] = {"parameters": params}
     if c.type == "resonator":
-        out["attachment"] = {"dof": str(c.attachment), "point": c.points[0] if c.points else None, "region": c.members[0] if c.members != (c.target,) else None}
+        out["attachment"] = {"dof": str(c.attachment), "point": c.points[0] if c.points else None, "region": c.members[0] if c.members != (c.target,) else None,
+                             "isotropic": len(c.directions) == 3}
         tune, damp = params.get("resonator_tuning"), params.get("resonator_damping")
         if tune is not None and damp is not None:
             out["meaning"] = f"{c.describe(fit.effects[k][1])}, tuned to {tune['value']:.3g} Hz (ζ {100 * damp['value']:.2g} %)"
@@ -690,11 +691,14 @@ def diagnose(
             for i, x in zip(lone, found):
                 if x in subsystems and x["resonator"] is not None:
                     dof = obs.dofs[[str(d) for d in obs.dofs].index(x["dof"])]
-                    if all(c.attachment != dof for c in made):
-                        made.append(resonator_candidate(dof, x["resonator"], total_mass=engine.prepared.structure.total_mass(), band_hz=band_hz,
-                                                        point=x.get("point"), region=x.get("region")))
-                        x["candidate"] = made[-1].name
-                        kept.add(i)
+                    # along the DOF, and isotropic at its node (one mass on a stalk as stiff every way)
+                    for iso in (False, True):
+                        c = resonator_candidate(dof, x["resonator"], total_mass=engine.prepared.structure.total_mass(), band_hz=band_hz,
+                                                point=x.get("point"), region=x.get("region"), isotropic=iso)
+                        if all(m.name != c.name for m in made):
+                            made.append(c)
+                    x["candidate"] = [m.name for m in made if m.attachment == dof]
+                    kept.add(i)
             # the lone modes set aside (not a resonator candidate's, which stay in the selection)
             lone_obs = obs.select([i for i in lone if i not in kept])
             obs = obs.select([i for i in range(obs.n_modes) if i in pairs0 or i in kept])

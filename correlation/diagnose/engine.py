@@ -14,7 +14,8 @@ DOF ``d``, :func:`.subsystem.resonator_candidate`) adds one DOF ``x`` to the Rit
 ``K ← [[K + k tᵀt, −k tᵀ], [−k t, k]]``, ``M ← diag(M, m)``, ``C ← [[C + c tᵀt, −c tᵀ], [−c t, c + α m]]``
 (the model's Rayleigh ``αM + βK`` on the structure, its ``α`` on the resonator's mass too: every
 mass of the model is damped alike; the resonator's spring by its own damper ``c``), and the test
-DOFs and sensors see ``x`` not at all.
+DOFs and sensors see ``x`` not at all. An isotropic resonator (one mass on a spring as stiff every
+way) borders three DOFs, one per translation of its node.
 Its unit mass element at the DOF's node (zero in the nominal) gives its Ritz spaces the static
 response to a force there: the residual flexibility of the modes above the band at ``d``.
 
@@ -426,22 +427,33 @@ class Engine:
         """The Ritz matrices with each resonator's DOF bordered on (see the module notes); its
         mass damped like every mass of the model (Rayleigh ``α m``), its spring by its own damper."""
         St = space.at(("test", space.variant.key, self.test_dofs), self._selection(space.variant, "test"))
-        m0, n = K.shape[0], len(res)
+        m0, n = K.shape[0], sum(3 if len(c.directions) == 3 else 1 for c, *_ in res)
         Kb, Mb, Db = (np.zeros((m0 + n, m0 + n)) for _ in range(3))
         Kb[:m0, :m0], Mb[:m0, :m0], Db[:m0, :m0] = K, M, D
-        for j, (c, mass, tuning, zeta) in enumerate(res):
-            t = St[self.test_dofs.index(c.attachment)]
+        x = m0
+        for c, mass, tuning, zeta in res:
             k = mass * (_TWO_PI * tuning) ** 2
             cd = 2.0 * zeta * math.sqrt(k * mass)
-            x = m0 + j
-            for A, value in ((Kb, k), (Db, cd)):
-                A[:m0, :m0] += value * np.outer(t, t)
-                A[:m0, x] -= value * t
-                A[x, :m0] -= value * t
-                A[x, x] += value
-            Mb[x, x] = mass
-            Db[x, x] += alpha * mass
+            for t in self._attachment_rows(space, c, St):
+                for A, value in ((Kb, k), (Db, cd)):
+                    A[:m0, :m0] += value * np.outer(t, t)
+                    A[:m0, x] -= value * t
+                    A[x, :m0] -= value * t
+                    A[x, x] += value
+                Mb[x, x] = mass
+                Db[x, x] += alpha * mass
+                x += 1
         return Kb, Mb, Db
+
+    def _attachment_rows(self, space: Space, c: Candidate, St: np.ndarray) -> list[np.ndarray]:
+        """The rows ``t`` of the basis a resonator couples to: its test DOF's, or for an
+        isotropic one three orthogonal translations of its node — from the projected unit mass
+        there, ``VᵀM_nV = Σ_a t_aᵀt_a`` (any orthonormal axes make the same isotropic resonator)."""
+        if len(c.directions) != 3:
+            return [St[self.test_dofs.index(c.attachment)]]
+        w, U = np.linalg.eigh(space.part("M", c.part))
+        top = np.argsort(w)[-3:]
+        return [math.sqrt(max(float(w[i]), 0.0)) * U[:, i] for i in top]
 
     @staticmethod
     def _padded(rows: np.ndarray, size: int) -> np.ndarray:

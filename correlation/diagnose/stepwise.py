@@ -292,7 +292,7 @@ def _misfit(fit: Fit) -> float:
 def _compatible(c: Candidate, chosen: Sequence[Candidate]) -> bool:
     """Whether ``c`` can join ``chosen``: not the same hypothesis, not a second value of one
     spring's spires, one joint's stiffness or one band, not two faults of one sensor's sign
-    or axis."""
+    or axis, not an isotropic resonator beside another at its node."""
     for d in chosen:
         if d.name == c.name or d.name in {x.name for x in c.companions}:
             return False
@@ -300,6 +300,8 @@ def _compatible(c: Candidate, chosen: Sequence[Candidate]) -> bool:
             return False
         if {c.type, d.type} <= {"sensor_sign", "sensor_axis"} and c.sensor == d.sensor:
             return False
+        if c.type == d.type == "resonator" and c.attachment.node == d.attachment.node and 3 in (len(c.directions), len(d.directions)):
+            return False  # an isotropic resonator at a node is every direction's there
     return True
 
 

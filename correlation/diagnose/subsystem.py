@@ -130,22 +130,25 @@ def fit_resonator(pred: Any, d: int, pole: complex, shape: np.ndarray, participa
 
 
 def resonator_candidate(dof: Any, resonator: dict[str, Any], *, total_mass: float, band_hz: tuple[float, float], point: str | None = None,
-                        region: str | None = None) -> Any:
-    """The resonator candidate attached at test DOF ``dof`` (:class:`~ema.DOF`), started at the
-    mass, tuning and damping ratio :func:`fit_resonator` found (``resonator``; within the
-    priors): the candidate ``resonator:<dof>`` (the mass, kg) with its companions, the tuning
-    (Hz) and the damping ratio. ``point`` and ``region`` (the located point and part) are what
-    the report names."""
+                        region: str | None = None, isotropic: bool = False) -> Any:
+    """The resonator candidate attached at test DOF ``dof`` (:class:`~ema.DOF`) — or, with
+    ``isotropic``, at its node along all three translations alike (a mass on a stalk as stiff
+    every way: ``resonator:<node>``) — started at the mass, tuning and damping ratio
+    :func:`fit_resonator` found (``resonator``; within the priors): the candidate (the mass, kg)
+    with its companions, the tuning (Hz) and the damping ratio. ``point`` and ``region`` (the
+    located point and part) are what the report names."""
     from .library import Candidate
 
     top = float(band_hz[1])
     lo_f, hi_f = max(float(band_hz[0]), PRIOR_TUNING_LOW * top), top
-    target = str(dof)
+    target = str(dof.node) if isotropic else str(dof)
+    kind = "an isotropic mass on a spring" if isotropic else "a mass on a spring"
     where = f" (near {point}" + (f", in {region})" if region else ")") if point else (f" (in {region})" if region else "")
-    common = dict(level="point", attachment=dof, points=(point,) if point else (), members=(region,) if region else ())
+    common = dict(level="point", attachment=dof, points=(point,) if point else (), members=(region,) if region else (),
+                  directions=(1, 2, 3) if isotropic else (int(dof.axis),))
     tuning = Candidate("resonator_tuning", target, lo_f, hi_f, "Hz", math.inf, initial=float(resonator["frequency_hz"]),
                        description=f"the tuning of a resonator at {target}{where}", **common)
     damping = Candidate("resonator_damping", target, PRIOR_DAMPING[0], PRIOR_DAMPING[1], "", 0.0, initial=float(resonator["damping_ratio"]),
                         description=f"the damping ratio of a resonator at {target}{where}", **common)
     return Candidate("resonator", target, PRIOR_MASS[0] * total_mass, PRIOR_MASS[1] * total_mass, "kg", 0.0, companions=(tuning, damping),
-                     initial=float(resonator["mass_kg"]), description=f"a mass on a spring at {target}{where}: an unmodelled subsystem", **common)
+                     initial=float(resonator["mass_kg"]), description=f"{kind} at {target}{where}: an unmodelled subsystem", **common)

@@ -23,11 +23,11 @@ from ema import DOF, ModalModel
 from diag_helpers import synthetic_test
 
 
-def _truth(lab, *, rotary: float | None = None):
+def _truth(lab, *, rotary: float | None = None, axes: tuple[int, ...] = (1,)):
     """The blind generator's resonator (``_with_resonator``: 0.3 kg, 5 Hz along x, its rotations
     held by stiff springs to the point with the rotary inertia of a 1 cm body, 3e-5 kg·m²), or
     with the rotary inertia ``rotary`` (a point mass on a spring, as the candidate is)."""
-    truth = _with_resonator(lab.nominal, "hammer_11", 0.3, 5.0, (1,))
+    truth = _with_resonator(lab.nominal, "hammer_11", 0.3, 5.0, axes)
     if rotary is not None:
         s = truth.structure
         truth = replace(truth, structure=replace(s, masses=s.masses[:-1] + (replace(s.masses[-1], inertia=(rotary,) * 3),)))
@@ -112,12 +112,13 @@ def test_a_point_mass_on_a_spring_is_selected_with_its_mass_and_tuning(point_mas
     assert damp["interval_90"][0] <= zeta <= damp["interval_90"][1]
     # measured 2026-12-22: 0.30000 kg (0.2963–0.3037), 5.00000 Hz (4.9964–5.0036), ζ 0.012566
     assert r["value"] == pytest.approx(0.3, rel=1e-3) and tune["value"] == pytest.approx(5.0, rel=1e-4)
-    assert r["attachment"] == {"dof": "1012+X", "point": "hammer_11", "region": "left_foot"}
+    assert r["attachment"] == {"dof": "1012+X", "point": "hammer_11", "region": "left_foot", "isotropic": False}
     # the lone mode is paired now: 20 of 20 modes; misfit per mode 25.8 → 3e-4 (shrinkage 99.99 %)
     assert d.gap["after"]["n_paired"] == d.gap["after"]["n_modes"] == d.gap["before"]["n_paired"] + 1
     assert d.gap["shrinkage"]["misfit_per_mode"] > 0.999
     out = d.to_dict()
-    assert out["subsystems"] and out["subsystems"][0]["candidate"] == "resonator:1012+X"
+    # the lone mode's candidates: along its DOF and isotropic at its node
+    assert out["subsystems"] and out["subsystems"][0]["candidate"] == ["resonator:1012+X", "resonator:1012"]
     assert "tuned to 5 Hz" in r["meaning"]
 
 
@@ -136,6 +137,26 @@ def test_the_generators_resonator_is_selected_with_what_its_rotary_inertia_adds(
     # measured 2026-12-22: 0.3100 kg (0.3060–0.3141), 4.9896 Hz (4.9853–4.9940), misfit per mode 26.2 → 0.96
     assert r["value"] == pytest.approx(0.3100, rel=0.005) and tune["value"] == pytest.approx(4.9896, rel=2e-4)
     assert not r["interval_90"][0] <= 0.3 <= r["interval_90"][1]
+    assert d.gap["shrinkage"]["misfit_per_mode"] > 0.95
+
+
+def test_an_isotropic_resonator_is_selected_as_one(lab):
+    """The blind generator's resonator as it draws them, 0.3 kg on springs tuned to 5 Hz along
+    x, y and z at ``hammer_11``: two lone modes (5.29 Hz along x, 5.05 Hz along y), each located
+    at the node; of their candidates (along each DOF, isotropic at the node) the isotropic one
+    is selected alone, its mass and tuning within their 90 % intervals of the truth (the rotary
+    inertia of the generator's body included), the gap shrunk to the noise."""
+    d = _diagnose(lab, _test_modes(lab, _truth(lab, axes=(1, 2, 3)))[1])
+    assert d.verdict == "explained"
+    assert [r["name"] for r in d.effects() if r["selected"]] == ["resonator:1012"]
+    r = _resonators(d)[0]
+    tune = r["parameters"]["resonator_tuning"]
+    print(r["value"], r["interval_90"], tune, d.gap["shrinkage"])
+    assert r["attachment"]["isotropic"] is True and r["attachment"]["point"] == "hammer_11"
+    assert r["interval_90"][0] <= 0.3 <= r["interval_90"][1] and tune["interval_90"][0] <= 5.0 <= tune["interval_90"][1]
+    # measured 2026-12-22: 0.3008 kg (0.2980–0.3035), 4.9990 Hz (4.9971–5.0008); misfit per mode 41.3 → 0.97
+    assert r["value"] == pytest.approx(0.3008, rel=0.002) and tune["value"] == pytest.approx(4.9990, rel=1e-4)
+    assert d.gap["after"]["n_paired"] == d.gap["before"]["n_paired"] + 2
     assert d.gap["shrinkage"]["misfit_per_mode"] > 0.95
 
 
