@@ -12,7 +12,9 @@ object (``n_campaigns``, ``single_top1``, ``group_level_right``, ``double_both``
 and ``out_of_library_flagged_distinguishable`` (those the test can tell from the final model:
 not in-library look-alikes, whose number is ``ool_lookalikes``), ``ool_where_right``,
 ``spurious_rate``, ``size_err_median``, ``interval_coverage``, ``shrink_median``,
-``shrink_held_out_median``, ``n_by_kind``, ``by_kind``, ``confusion``, ``total_s`` and more).
+``shrink_held_out_median``, ``n_by_kind``, ``by_kind``, ``confusion``, ``total_s``, and
+``single_top1_resolved``, ``double_both_resolved``, ``n_unresolved`` — top-1 and both of two over
+the cases whose truths the test resolves, beside the figures over all cases — and more).
 ``--campaign`` draws the suite for another structure's base campaign (default: the shipped lab
 campaign of Rollo). Each case is a pure function of ``(seed, index)``
 (:func:`correlation.diagnose.scoring.run_blind_task`); the cases run through
@@ -115,6 +117,8 @@ def main(argv: list[str] | None = None) -> int:
                           f"{la['distance_true_rayleigh']:.3g} at its true α, β; {la['unmatched']} modes paired by one only]")
         if score.spurious:
             found += " [spurious]"
+        if score.resolved is False:
+            found += f" [truth unresolved: {min(score.resolution):.2f} σ]"
         print(f"{case.index:3d} {case.kind:<15} truth: {truth:<60} → {score.verdict:<19} {found:<60} {mark[ok]:<4} {score.seconds:5.1f} s", flush=True)
 
     if scheduler is None:
@@ -152,6 +156,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"ool_lookalikes                         {d['ool_lookalikes']:>8} of {d['n_by_kind'].get('out_of_library', 0)} out-of-library cases "
           f"(flagged all the same: {d['by_kind'].get('ool_lookalike_flagged', '0/0')}; distances σ²/mode "
           + ", ".join(f"{x:.3g}" for x in d["ool_lookalike_distances"]) + ")")
+    print(f"over the {d['n_unresolved']} cases' truths the test does not resolve (< 3 σ on every identified mode) left out, beside the figures above:")
+    for key in ("single_top1_resolved", "double_both_resolved"):
+        op, target = TARGETS[key.removesuffix("_resolved")]
+        v = d.get(key)
+        print(f"{key:<38} {_fmt(v):>8} {d['by_kind'].get(key, ''):>7}   {op} {target}   {'n/a' if v is None else ('met' if v >= target else 'NOT met')}")
     d["scheduler"] = args.scheduler
     d["workers"] = args.workers if scheduler is not None else 1
     d["seed"] = args.seed
