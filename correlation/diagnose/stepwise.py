@@ -87,7 +87,7 @@ from .residuals import pair_prediction, residuals
 
 __all__ = ["SelectionSettings", "Step", "Selection", "select_effects", "prediction_distance", "score_test", "profile_gain", "goodness_of_fit",
            "sensitivity_vectors", "sensitivity_aliases", "prior_log_odds", "backward_check", "Merge", "merge_members",
-           "screened_pool", "NUMERICAL_FAILURES"]
+           "screened_pool", "pairing_only", "NUMERICAL_FAILURES"]
 
 #: The failures of a candidate's fit that leave the candidate out (said in the notes): numerical
 #: trouble only — anything else is a bug and surfaces.
@@ -388,6 +388,30 @@ def _at_null(engine: Engine, obs: Observations, fit: Fit, k: int, settings: Sele
     return prediction_distance(fit, other) < settings.distinct
 
 
+def _common_chi2(fit: Fit, modes: set[int]) -> float:
+    rows = [a for a, i in enumerate(fit.residuals.modes) if i in modes]
+    return float(np.sum(fit.residuals.vector.reshape(-1, 4)[rows] ** 2))
+
+
+def pairing_only(current: Fit, trial: Fit) -> bool:
+    """Whether a trial's whole gain is a test mode it newly pairs, with the modes both models
+    pair fitting no better: a pairing artifact, not evidence of an effect. A test mode in a close
+    model pair that the identification mixes (two model modes 0.03 Hz apart, identified as two
+    poles 0.2 Hz apart with mixed shapes) may pair with neither model mode (MAC < ``min_mac``),
+    and is charged as unpaired; a small change anywhere (a joint at 4e4 N·m/rad for a rigid
+    one) rotates the pair's shapes past the threshold and buys the unpaired charge back while
+    the other modes fit worse. An effect that adds a mode of its own (a resonator, whose
+    evidence is exactly a lone mode paired) is not judged so."""
+    if trial.effects and (trial.effects[-1][0].companions or trial.effects[-1][0].type == "resonator"):
+        return False
+    before, after = set(current.residuals.pairs), set(trial.residuals.pairs)
+    fitted = set(trial.residuals.modes)
+    if not ((after - before) & fitted):
+        return False
+    common = (before & after) & fitted
+    return _common_chi2(trial, common) >= _common_chi2(current, common)
+
+
 def backward_check(engine: Engine, obs: Observations, fit: Fit, needed: Mapping[str, float], *, modes: Sequence[int] | None = None,
                    progress: Callable[[str], None] | None = None) -> tuple[Fit, tuple[tuple[str, float, float], ...]]:
     """Take each effect of ``fit`` out in turn and re-fit the rest: the effect whose removal
@@ -601,15 +625,24 @@ def select_effects(
             break
         # the best that does not end at its null (a rigid joint, a zero damper is no effect)
         best = order[0]
-        nulls = []
+        nulls, artifacts = [], []
         for k in order:
-            if odds[k] < 0 or not _at_null(engine, obs, trials[k], len(trials[k].effects) - 1, settings, modes):
+            if odds[k] < 0:
                 best = k
                 break
-            nulls.append(trials[k].names[-1])
+            if pairing_only(current, trials[k]):
+                artifacts.append(trials[k].names[-1])
+            elif _at_null(engine, obs, trials[k], len(trials[k].effects) - 1, settings, modes):
+                nulls.append(trials[k].names[-1])
+            else:
+                best = k
+                break
+        else:
+            best = order[-1]
         need = needed[trials[best].names[-1]]
-        accepted = bool(odds[best] >= 0)
-        reason = f"log-evidence gain {gains[best]:.1f} {'≥' if accepted else '<'} {need:.1f} needed" + (f" (at their null: {', '.join(nulls)})" if nulls else "")
+        accepted = bool(odds[best] >= 0) and trials[best].names[-1] not in nulls + artifacts
+        reason = (f"log-evidence gain {gains[best]:.1f} {'≥' if odds[best] >= 0 else '<'} {need:.1f} needed" + (f" (at their null: {', '.join(nulls)})" if nulls else "")
+                  + (f" (gain only from a test mode newly paired, the others fitting no better: {', '.join(artifacts)})" if artifacts else ""))
         twins = []
         for k in order:
             if k == best:
