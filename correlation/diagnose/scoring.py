@@ -204,11 +204,10 @@ def truth_resolution(diagnosis: Any, case: BlindCase) -> tuple[float, ...]:
     out = []
     for k in range(len(truths)):
         _, without, _, _ = profiled(engine, obs, [t for j, t in enumerate(truths) if j != k], final.alpha, final.beta, None)
-        a, b = with_all.raw, without.raw
-        one_only = np.isnan(a).any(axis=1) != np.isnan(b).any(axis=1)
-        both = ~(np.isnan(a).any(axis=1) | np.isnan(b).any(axis=1))
-        change = float(np.max(np.abs(a[both] - b[both]))) if both.any() else 0.0
-        out.append(float("inf") if one_only.any() else change)
+        pa, pb = _paired(with_all), _paired(without)
+        both = pa & pb
+        change = float(np.max(np.abs(with_all.raw[both] - without.raw[both]))) if both.any() else 0.0
+        out.append(float("inf") if (pa != pb).any() else change)
     return tuple(out)
 
 
