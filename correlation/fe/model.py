@@ -187,18 +187,25 @@ class FEModel:
     def with_inactive_spires(self, n_inactive: float, springs: Sequence[str] | None = None) -> "FEModel":
         """A copy with ``n_inactive`` locked spires per end in the named springs (default: all).
 
-        Only the rigid links change: ``Assembly.with_structure`` then rebuilds ``T`` alone.
+        Only the named springs' two rigid links change, in place among the structure's current
+        links (``Assembly.with_structure`` then rebuilds ``T`` alone): every other link stays as
+        it is — a joint already made flexible (its link re-pointed to a node of its own,
+        :func:`correlation.virtual.effects.apply_effects`) stays flexible.
         """
         names = list(self.springs) if springs is None else list(springs)
         for name in names:
             if name not in self.springs:
                 raise InputError(f"no spring {name!r}; known: {', '.join(self.springs)}", field="springs")
         new = {}
+        replaced: dict[str, RigidLink] = {}
         for name, info in self.springs.items():
             if name in names:
                 info = replace(info, spring=info.spring.with_inactive(n_inactive))
+                replaced.update((link.name, link) for link in info.links())
             new[name] = info
-        links = self.other_links + tuple(l for info in new.values() for l in info.links())
+        links = tuple(replaced.pop(link.name, link) for link in self.structure.rigid_links)
+        if replaced:  # a spring whose links the structure does not hold (never, for a loaded model)
+            raise InputError(f"the structure holds no rigid link {', '.join(sorted(replaced))!r} to replace", field="springs")
         return replace(self, structure=self.structure.with_rigid_links(links), springs=MappingProxyType(new))
 
     def with_elements(self, **elements) -> "FEModel":

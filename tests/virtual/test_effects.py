@@ -81,6 +81,22 @@ def test_flexible_joint_softens(nominal, f0):
     assert np.allclose(rigid, f0, rtol=2e-4)
 
 
+def test_a_flexible_joint_stays_flexible_when_the_spires_change(nominal, f0):
+    # Changing a spring's locked spires re-makes that spring's two rigid links only; it used to
+    # rebuild every link from the nominal's, so a joint made flexible before (its link re-pointed
+    # to a node of its own) was rigid again: joint-then-spires gave the spires alone, 2.06 % off
+    # spires-then-joint on the 8.95 Hz mode (measured on main 759209d). Both orders now agree.
+    joint, spires = JointFlexibility("hip_joint_left", 2e5, 200.0), InactiveSpires("spring_upper_left", 3)
+    alone = _flexible(nominal, [spires])
+    both = _flexible(nominal, [joint, spires])
+    assert np.allclose(both, _flexible(nominal, [spires, joint]), rtol=1e-9)
+    # the joint still softens beside the stiffer spring: measured 0.02-2.0 % on the ten flexible modes
+    assert np.all(both <= alone * (1 + 1e-9)) and (both / alone - 1).min() == pytest.approx(-0.0202, abs=5e-4)
+    s = apply_effects(nominal, [joint, spires]).model.structure
+    link = next(l for l in s.rigid_links if l.name == "hip_joint_left")
+    assert link.slaves[0] not in nominal.structure.node_ids  # the joint's own node, not the rigid slave
+
+
 def test_localized_damper_makes_the_modes_complex_and_hardly_moves_frequencies(nominal):
     prop = truth_modes(apply_effects(nominal, [Rayleigh(0.5, 5e-4)]), basis=40)
     local = truth_modes(apply_effects(nominal, [Rayleigh(0.5, 5e-4), LocalDamper("knee_left", 20.0, (1, 3), to="hip_left")]), basis=40)
