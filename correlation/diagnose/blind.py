@@ -166,8 +166,8 @@ class Generator:
         c = self.campaign
         self.nominal = c.nominal
         self.sensors = [(s.point, s.mass) for s in c.sensors]
-        self.candidates = candidate_library(self.nominal, test_faults=False)
         self.band = (0.0, float(c.band[1]))
+        self.candidates = candidate_library(self.nominal, test_faults=False, band_hz=self.band)
         self.gap_from_hz = 3.0 / float(c.acquisition.duration)
         self._map = lambda model: map_dofs(list(dict.fromkeys(list(c.hammer_dofs) + list(c.output_dofs))), model)
         self._engine_cls = Engine

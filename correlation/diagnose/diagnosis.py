@@ -856,7 +856,7 @@ def diagnose(
     notes: list[str] = []
     subsystems: list[dict] = []
     selection_cands: tuple[Candidate, ...] = ()
-    cands = tuple(candidates) if candidates is not None else candidate_library(model, references=obs.references, sensors=sensors)
+    cands = tuple(candidates) if candidates is not None else candidate_library(model, references=obs.references, sensors=sensors, band_hz=band_hz)
     # one row per (node, axis): a sensor co-located with a hammer DOF (a driving point, 4-X beside 4+X)
     # is mapped once; the sensors' nodes on every axis too (a sensor turned records another axis)
     axes = [DOF(d.node, a) for d in obs.references for a in (1, 2, 3)]

@@ -10,8 +10,10 @@ itself (the hammer's calibration, one sensor's gain, sign, axis or mass):
 ==================  ===========================================  =========================  =================
 ``stiffness``       stiffness of the target's regions ×          scale                      log-uniform 0.3–3
 ``mass``            mass (density) of the target's regions ×     scale                      log-uniform 0.5–2
-``region_damping``  stiffness-proportional damping of the        β (s/rad)                  log-uniform 1e-4–5e-2
-                    target's regions (a lossy component)
+``region_damping``  stiffness-proportional damping of the        β (s/rad)                  log-uniform: loss factor
+                    target's regions (a lossy component)                                    β ω 1e-3–1 at the band's
+                                                                                            top (1e-4–5e-2 s/rad
+                                                                                            without a band)
 ``joint``           the target's rigid joints → rotational       k (N·m/rad)                log-uniform 30–3e5
                     springs (translation held at 1e8 N/m)
 ``spires``          locked spires per end of the target's springs n (multiple of ½)         uniform on a grid
@@ -113,7 +115,7 @@ JOINT_TRANSLATIONAL = 1.0e8
 PRIORS: Mapping[str, tuple[float, float]] = {
     "stiffness": (0.3, 3.0),
     "mass": (0.5, 2.0),
-    "region_damping": (1.0e-4, 5.0e-2),
+    "region_damping": (1.0e-4, 5.0e-2),  # without a band; with one, LOSS_FACTOR at its top
     "joint": (30.0, 3.0e5),
     "added_mass": (0.005, 1.0),
     "bands": (2.0, 200.0),
@@ -122,6 +124,12 @@ PRIORS: Mapping[str, tuple[float, float]] = {
     "sensor_gain": (0.5, 2.0),
     "sensor_mass": (0.002, 0.5),
 }
+#: The default prior of a lossy region as its loss factor ``β ω`` at the top of the test's band:
+#: from a bolted metal assembly's (≈ 1e-3) to an elastomer's (≈ 1; above, the region's damping
+#: force would exceed its elastic force, the blind generator's bound too). A fixed β range would
+#: be one structure's: β = 1e-4 s/rad is a loss factor of 0.025 at 40 Hz but of 0.075 at 120 Hz,
+#: five times the own β ω ≈ 0.015 of the steel frame of the tests.
+LOSS_FACTOR: tuple[float, float] = (1.0e-3, 1.0)
 _UNITS = {"stiffness": "", "mass": "", "region_damping": "s/rad", "joint": "N·m/rad", "spires": "spires per end", "added_mass": "kg",
           "bands": "N/m", "damper": "N·s/m", "hammer_calibration": "", "sensor_gain": "", "sensor_sign": "", "sensor_axis": "axis", "sensor_mass": "kg",
           "resonator": "kg", "resonator_tuning": "Hz", "resonator_damping": ""}
@@ -435,8 +443,11 @@ def _leaf_pairs(m: _Model) -> list[tuple[str, str]]:
 
 
 def _candidate(t: str, target: str, *, members: Sequence[str] = (), level: str, lower: float | None = None, upper: float | None = None,
-               null: float | None = None, description: str = "", **kw: Any) -> Candidate:
+               null: float | None = None, description: str = "", band_hz: tuple[float, float] | None = None, **kw: Any) -> Candidate:
     lo, hi = PRIORS.get(t, (0.0, 0.0))
+    if t == "region_damping" and band_hz is not None and float(band_hz[1]) > 0:
+        omega = 2.0 * math.pi * float(band_hz[1])
+        lo, hi = LOSS_FACTOR[0] / omega, LOSS_FACTOR[1] / omega
     lo = lo if lower is None else float(lower)
     hi = hi if upper is None else float(upper)
     if null is None:
@@ -470,8 +481,9 @@ def _dedupe(m: _Model, cands: Sequence[Candidate]) -> tuple[Candidate, ...]:
     return tuple(seen.values())
 
 
-def default_library(model: Any) -> tuple[Candidate, ...]:
-    """The default library of a model that declares none (see the module notes)."""
+def default_library(model: Any, *, band_hz: tuple[float, float] | None = None) -> tuple[Candidate, ...]:
+    """The default library of a model that declares none (see the module notes); ``band_hz``
+    the test's band (the lossy regions' prior, :data:`LOSS_FACTOR`)."""
     m = _Model(model)
     s = m.structure
     leaf_pairs = _leaf_pairs(m)
@@ -493,7 +505,7 @@ def default_library(model: Any) -> tuple[Candidate, ...]:
             if not acts:
                 continue  # a lumped mass alone has no stiffness to change or to make lossy
             members = tuple(name.split("+")) if "+" in name else ((name,) if name != STRUCTURE else tuple(acts))
-            out.append(_candidate(t, name, members=members, level=_region_level(m, leaves, leaf_pairs), description=f"{t} of {name}"))
+            out.append(_candidate(t, name, members=members, level=_region_level(m, leaves, leaf_pairs), description=f"{t} of {name}", band_hz=band_hz))
     out += _joint_and_spring_candidates(m, m.joints, list(model.springs))
     by_node: dict[int, list[str]] = {}
     for p, pt in model.points.items():
@@ -555,7 +567,7 @@ def _joint_and_spring_candidates(m: _Model, joints: Sequence[str], springs: Sequ
     return out
 
 
-def declared_library(model: Any, table: Mapping[str, Any], *, file: str | None = None) -> tuple[Candidate, ...]:
+def declared_library(model: Any, table: Mapping[str, Any], *, file: str | None = None, band_hz: tuple[float, float] | None = None) -> tuple[Candidate, ...]:
     """The library a model file declares (``[diagnosis]``, see the module notes); every name is
     checked against the model, errors name the file, the entry and the field."""
     m = _Model(model)
@@ -586,7 +598,7 @@ def declared_library(model: Any, table: Mapping[str, Any], *, file: str | None =
                         raise ModelError(f"unknown region {mm!r}; known: {', '.join(sorted(known_regions))}", file=file, record=rec, field="targets")
                 leaves = m.leaves_of(name, sets)
                 out.append(_candidate(t, name, members=leaves if name == STRUCTURE else members, level=_region_level(m, leaves, leaf_pairs),
-                                      description=f"{t} of {name}", **bounds))
+                                      description=f"{t} of {name}", band_hz=band_hz, **bounds))
         elif t == "joint":
             for name in targets:
                 members = sets.get(name, (name,))
@@ -672,13 +684,15 @@ def chain_candidates(references: Sequence[DOF], sensors: Sequence[tuple[str, flo
     return tuple(out)
 
 
-def candidate_library(model: Any, *, references: Sequence[DOF] = (), sensors: Sequence[tuple[str, float]] = (), test_faults: bool = True) -> tuple[Candidate, ...]:
+def candidate_library(model: Any, *, references: Sequence[DOF] = (), sensors: Sequence[tuple[str, float]] = (), test_faults: bool = True,
+                      band_hz: tuple[float, float] | None = None) -> tuple[Candidate, ...]:
     """The candidates for a model and a test: the model file's declared library (its
     ``[diagnosis]`` table), or the default library made from its parts, and the test chain's
     candidates (:func:`chain_candidates`) for the test's sensor channels ``references`` and
-    sensors ``(point, declared mass)``. An added mass at a sensor's node is the sensor's mass."""
+    sensors ``(point, declared mass)``. An added mass at a sensor's node is the sensor's mass.
+    ``band_hz``, the test's band, sets the default prior of a lossy region (:data:`LOSS_FACTOR`)."""
     table = getattr(model, "tables", {}).get("diagnosis")
-    lib = declared_library(model, table) if table and table.get("candidates") else default_library(model)
+    lib = declared_library(model, table, band_hz=band_hz) if table and table.get("candidates") else default_library(model, band_hz=band_hz)
     if not test_faults:
         return lib
     tests = chain_candidates(references, sensors, model=model)

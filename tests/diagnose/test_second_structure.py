@@ -46,7 +46,31 @@ def test_a_small_blind_suite_on_the_frame(frame_suite):
     assert total.shrink_median is not None and total.shrink_median >= 0.8
 
 
-@pytest.mark.xfail(strict=True, reason="measured 1/2: the single lossy-region case (region_damping) is reported unexplained, not found")
 def test_the_frame_singles_meet_the_top1_target(frame_suite):
-    _, total = frame_suite
-    assert total.single_top1 >= 0.9
+    """Both singles found. The lossy left column (β 5.98e-5 s/rad, three times the frame's own
+    2e-5) was "unexplained" while the default prior of a lossy region was Rollo's fixed
+    1e-4–5e-2 s/rad: its fit ended at the bound, gain 0.25. With the prior a loss factor at the
+    band's top (:data:`~correlation.diagnose.library.LOSS_FACTOR`, 1.33e-6–1.33e-3 s/rad at
+    120 Hz) it is selected alone, measured 5.93e-5 (90 %: 5.78–6.08e-5), gain 94.2."""
+    scores, total = frame_suite
+    assert total.single_top1 == 1.0, [(s.kind, s.true_types, s.verdict, s.found) for s in scores]
+    lossy = next(s for s in scores if s.true_types == ("region_damping",))
+    assert lossy.found == (("region_damping", "column_left"),) and lossy.covered == (True,)
+    assert lossy.size_errors[0] == pytest.approx(0.00803, abs=1e-4)  # 5.93e-5 against 5.98e-5
+
+
+def test_a_lossy_regions_default_prior_is_a_loss_factor_at_the_bands_top():
+    """β ω from 1e-3 to 1 at the top of the test's band; Rollo declares its own 1e-4–5e-2 s/rad."""
+    from correlation.diagnose.library import LOSS_FACTOR, candidate_library
+    import math
+
+    g = generator(FRAME)
+    lossy = [c for c in g.candidates if c.type == "region_damping"]
+    assert lossy and g.band[1] == 120.0
+    w = 2 * math.pi * 120.0
+    assert LOSS_FACTOR == (1.0e-3, 1.0)
+    assert all(c.lower == pytest.approx(1e-3 / w) and c.upper == pytest.approx(1.0 / w) for c in lossy)
+    # without a band: the fixed range
+    assert all((c.lower, c.upper) == (1e-4, 5e-2) for c in candidate_library(g.nominal, test_faults=False) if c.type == "region_damping")
+    rollo = generator(None)
+    assert all((c.lower, c.upper) == (1e-4, 5e-2) for c in rollo.candidates if c.type == "region_damping")
