@@ -473,6 +473,22 @@ def _alternatives(step: Any) -> list[dict[str, Any]]:
     return out
 
 
+def _member_alternatives(sel: Selection, m: Any) -> list[dict[str, Any]]:
+    """A group reported in place of one selected member (:func:`.stepwise.merge_members`) is a
+    look-alike of that member when the two final models predict the identified modes within
+    ``distinct`` of each other (seed 21's case 52: all springs × 1.0327 beside a damper, read as
+    the whole structure × 1.0325, 0.19 σ² per mode apart): the member, as :func:`_alternatives`
+    lists a step's look-alikes. Several members fitted apart are no one candidate: none listed."""
+    if len(m.members) != 1 or not m.distance < sel.settings.distinct:
+        return []
+    (name, value), = m.members
+    c = next((st.chosen.effects[-1][0] for st in sel.steps if st.accepted and st.chosen.names[-1] == name), None)
+    if c is None:
+        return []
+    return [{"name": c.name, "type": c.type, "region": c.target, "level": c.level, "value": float(value), "unit": c.unit,
+             "meaning": c.describe(value), "delta_log_evidence": float(-m.split_gain), "distance_sigma": float(math.sqrt(max(m.distance, 0.0)))}]
+
+
 @dataclass(frozen=True, eq=False)
 class Diagnosis:
     """The result of :func:`diagnose` (see the module notes).
@@ -565,7 +581,8 @@ class Diagnosis:
             role = "selected" if explained else "nearest (the gap stays unexplained)"
             row = _effect_row(sel.final, k, m.gain, sel.null, m.step, explained, role)
             row.update(identifiable=m.group not in joint, merged_from=[{"name": n, "value": float(x)} for n, x in m.members],
-                       split_gain=float(m.split_gain), split_needed=float(m.needed))
+                       split_gain=float(m.split_gain), split_needed=float(m.needed), merge_distance=float(m.distance),
+                       indistinguishable_from=_member_alternatives(sel, m))
             rows.append(row)
         rows.sort(key=lambda r: (not r["role"].startswith(("selected", "nearest")), r["step"]))
         if sel.steps:
@@ -666,7 +683,8 @@ class Diagnosis:
             for e in final:
                 for alt in e["indistinguishable_from"]:
                     lines.append(f"Cannot be told apart: {e['meaning']} and, in its place, {alt['meaning']} predict the measured modes within "
-                                 f"{alt['distance_sigma']:.2f} standard deviations of each other (evidence {alt['delta_log_evidence']:.1f} lower): "
+                                 f"{alt['distance_sigma']:.2f} standard deviations of each other (evidence {abs(alt['delta_log_evidence']):.1f} "
+                                 f"{'lower' if alt['delta_log_evidence'] >= 0 else 'higher, short of what its prior asks'}): "
                                  "the test cannot say which of the two it is.")
         if faults:
             lines += ["", "The test, not the model: " + "; ".join(e["meaning"] for e in faults) + "."]

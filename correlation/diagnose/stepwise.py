@@ -201,7 +201,10 @@ class Merge:
     """Selected members of one group reported as the group (:func:`merge_members`): ``members``
     with their values fitted apart, the log evidence splitting the group into them gains
     (``split_gain``) and what the split needed (``needed``), the group's evidence gain in the
-    final model (``gain``: what taking it out costs) and the step its first member entered."""
+    final model (``gain``: what taking it out costs), the step its first member entered, and
+    the prediction distance between the model with the members and the one with the group
+    (``distance``, mean squared standard deviations per mode, :func:`prediction_distance`):
+    below the selection's ``distinct`` the test cannot tell them apart."""
 
     group: str
     members: tuple[tuple[str, float], ...]
@@ -209,6 +212,7 @@ class Merge:
     needed: float
     gain: float
     step: int
+    distance: float = math.inf
 
 
 @dataclass(frozen=True, eq=False)
@@ -527,7 +531,7 @@ def merge_members(engine: Engine, obs: Observations, fit: Fit, candidates: Seque
         pos = merged.names.index(g.name)
         without = _without(engine, obs, merged, pos, modes)
         gain = merged.log_evidence - without.log_evidence if without is not None else math.nan
-        merges.append(Merge(g.name, members, float(split), need, float(gain), min(steps.get(n, 0) for n, _ in members)))
+        merges.append(Merge(g.name, members, float(split), need, float(gain), min(steps.get(n, 0) for n, _ in members), prediction_distance(fit, merged)))
         say(f"{g.name} in place of {', '.join(n for n, _ in members)} (splitting gains {split:.1f} of log evidence, it needs {need:.1f})")
         fit = merged
     return fit, tuple(merges)

@@ -106,3 +106,32 @@ def test_one_member_gives_way_to_its_group_only_where_the_group_explains_more(la
         assert abs(final.effects[0][1] - 5542.0) < 2e-3 * 5542.0, final.effects
     else:
         assert merges == ()
+
+
+def test_a_group_in_one_members_place_lists_the_member_as_its_look_alike_when_the_test_cannot_tell_them_apart(lab):
+    # the whole structure × 1.015 at σ_f = 2e-3 f, the forward steps ended on all springs: the
+    # structure in their place gains 2.70 of log evidence (splitting would need 2.08), and the two
+    # models predict the modes 0.281 σ² per mode apart (< distinct, 1): the springs are the
+    # structure's look-alike, as a step's alternatives are (seed 21's case 52: all springs × 1.0327
+    # beside a damper read as the structure × 1.0325, 0.19 apart, and listed with no look-alike,
+    # so that the scorer could not map it onto its truth)
+    from correlation.diagnose.diagnosis import _member_alternatives
+    from correlation.diagnose.fit import fit_effects
+    from correlation.diagnose.observations import observations_from_model
+    from correlation.diagnose.stepwise import Selection, Step, merge_members, prior_log_odds
+
+    obs = observations_from_model(synthetic_test(lab, [("stiffness:structure", 1.015)], rel_std=2e-3))
+    cands = [lab.candidate(n) for n in ("stiffness:springs", "stiffness:structure", "stiffness:legs", "mass:structure")]
+    needed = {n: SelectionSettings().entry(lo) for n, lo in prior_log_odds(lab.candidates).items()}
+    null = fit_effects(lab.engine, obs, [])
+    member = fit_effects(lab.engine, obs, [lab.candidate("stiffness:springs")], search=[0])
+    final, (m,) = merge_members(lab.engine, obs, member, cands, needed)
+    assert final.names == ("stiffness:structure",) and m.members[0][0] == "stiffness:springs"
+    assert m.split_gain == pytest.approx(-2.70, abs=0.02) and m.needed == pytest.approx(2.079, abs=1e-3)
+    assert m.distance == pytest.approx(0.281, abs=0.005)
+    step = Step(null, (member,), 0, member.log_evidence - null.log_evidence, True, "")
+    sel = Selection(null, (step,), final, "explained", 0.0, 0.0, 0.0, merged=(m,))
+    (alt,) = _member_alternatives(sel, m)
+    assert alt["name"] == "stiffness:springs" and alt["distance_sigma"] == pytest.approx(0.281 ** 0.5, abs=0.005)
+    # a distance above distinct lists nothing
+    assert _member_alternatives(sel, type(m)(**{**m.__dict__, "distance": 1.5})) == []
