@@ -113,46 +113,21 @@ def channel_gains(obs: Observations, fit: Fit, *, share: float = 0.2, min_modes:
     """Per sensor, the median over the paired modes of ``log |l_test| / |l_model|`` (the
     participation factors, i.e. the modal scaling the sensor sees), over the modes in which the
     sensor holds at least ``share`` of the participation vector's norm: a calibration error of a
-    sensor is the same ratio in every mode, which no change of the structure produces.
-
-    A cluster of close model modes (``fit.residuals.clusters``, which the test does not
-    separate) votes once, by its residue: the test modes paired into it share its residue out
-    as the identification happens to split it, and the participation of one of them at one
-    sensor says little (seed 21's case 52 at its true model: the four single modes' log ratios
-    at the left knee's sensor −0.003…+0.007, the four modes of two close pairs −0.10…−0.60,
-    a median of −0.066 read as a calibration error). The sensor's column of the test's residue
-    ``Σ_i r_i l_iᵀ`` (raw shapes, participation) within the span of the cluster's shapes at the
-    test DOFs, against the model's ``V_t V_sᵀ``, is the same for any split; for one mode it is
-    the ratio above."""
+    sensor is the same ratio in every mode, which no change of the structure produces."""
     if obs.participation is None:
         return []
     pred, res = fit.prediction, fit.residuals
     logs: list[list[float]] = [[] for _ in obs.references]
-
-    def vote(l_t: np.ndarray, l_hat: np.ndarray) -> None:
+    for i, j in res.pairs.items():
+        l_t = obs.participation[:, i]
+        l_fit = paired_fit(obs, pred, [i], cluster_of(res.clusters, j))[1]
+        if l_fit is None:
+            return []
+        l_hat = l_fit[:, 0]
         norm = float(np.linalg.norm(l_t))
         for k in range(l_t.size):
             if abs(l_t[k]) >= share * norm and abs(l_hat[k]) > 0:
                 logs[k].append(float(np.log(abs(l_t[k]) / abs(l_hat[k]))))
-
-    done: set[tuple[int, ...]] = set()
-    for i, j in res.pairs.items():
-        members = cluster_of(res.clusters, j)
-        if len(members) > 1:
-            if members in done:
-                continue
-            done.add(members)
-            tests = sorted(a for a, b in res.pairs.items() if b in members)
-            Q, _ = np.linalg.qr(pred.shapes[:, list(members)])
-            test_residue = (Q.conj().T @ obs.raw_shapes[:, tests]) @ obs.participation[:, tests].T
-            model_residue = (Q.conj().T @ pred.shapes[:, list(members)]) @ pred.outputs[:, list(members)].T
-            vote(np.linalg.norm(test_residue, axis=0), np.linalg.norm(model_residue, axis=0))
-            continue
-        l_t = obs.participation[:, i]
-        l_fit = paired_fit(obs, pred, [i], members)[1]
-        if l_fit is None:
-            return []
-        vote(l_t, l_fit[:, 0])
     out = []
     for k, d in enumerate(obs.references):
         vals = logs[k]
