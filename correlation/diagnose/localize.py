@@ -38,7 +38,7 @@ from .engine import Engine
 from .fit import Fit, linear_scale
 from .library import Candidate
 from .observations import Observations
-from .residuals import cluster_of, paired_fit
+from .residuals import cluster_of, paired_fit, paired_into
 from .residuals import residuals
 
 __all__ = ["Localization", "localize", "mode_table", "frf_errors", "channel_gains", "DEFAULT_BANDS_HZ"]
@@ -85,8 +85,11 @@ def mode_table(obs: Observations, fit: Fit) -> list[dict]:
             members = cluster_of(res.clusters, j)
             u = obs.raw_shapes[:, i]
             l_t = obs.participation[:, i] if obs.participation is not None else None
-            _, l_fit = paired_fit(obs, pred, [i], members)
-            l_hat = None if l_fit is None else l_fit[:, 0]
+            # the participation from the model's residue of the cluster, shared out among every
+            # test mode paired into it
+            together = paired_into(res.pairs, members)
+            _, l_fit = paired_fit(obs, pred, together, members)
+            l_hat = None if l_fit is None else l_fit[:, together.index(i)]
             # against the cluster's span where the model's modes there are closer than the test separates
             V = pred.shapes[:, list(members)]
             v = V @ np.linalg.lstsq(V, u, rcond=None)[0] if len(members) > 1 else pred.shapes[:, j]
@@ -120,10 +123,12 @@ def channel_gains(obs: Observations, fit: Fit, *, share: float = 0.2, min_modes:
     logs: list[list[float]] = [[] for _ in obs.references]
     for i, j in res.pairs.items():
         l_t = obs.participation[:, i]
-        l_fit = paired_fit(obs, pred, [i], cluster_of(res.clusters, j))[1]
+        members = cluster_of(res.clusters, j)
+        together = paired_into(res.pairs, members)
+        l_fit = paired_fit(obs, pred, together, members)[1]
         if l_fit is None:
             return []
-        l_hat = l_fit[:, 0]
+        l_hat = l_fit[:, together.index(i)]
         norm = float(np.linalg.norm(l_t))
         for k in range(l_t.size):
             if abs(l_t[k]) >= share * norm and abs(l_hat[k]) > 0:

@@ -13,8 +13,9 @@ overlap floor) are compared as one subspace: an identification returns any two c
 a pair it cannot separate, and a model whose pair is a little less or more split rotates its
 shapes within that span, neither of which is a gap. A test mode paired into such a cluster is
 charged its distance from the cluster's span (the higher-order MAC,
-:func:`ema.mac.subspace_correlation`) and the participation the cluster predicts for that
-combination of its modes; the cluster's frequencies and damping ratios are compared as a set,
+:func:`ema.mac.subspace_correlation`) and the participation the cluster's residue predicts for
+it, shared out among the test modes paired into the cluster given their shapes
+(:func:`_participation`); the cluster's frequencies and damping ratios are compared as a set,
 by the assignment of its test modes to its model modes that fits them best (the best
 "rotation" of the identified poles onto the model's).
 """
@@ -34,7 +35,7 @@ from ema.mac import correlation_matrix, span_correlation
 from .observations import Observations
 from .reduced import PoleSet
 
-__all__ = ["Prediction", "Residuals", "pair_prediction", "residuals", "mode_clusters", "cluster_of", "paired_fit", "span_fits", "CLUSTER_SIGMA"]
+__all__ = ["Prediction", "Residuals", "pair_prediction", "residuals", "mode_clusters", "cluster_of", "paired_fit", "paired_into", "span_fits", "CLUSTER_SIGMA"]
 
 #: Adjacent model modes closer than this many standard deviations of the difference of the test's
 #: frequencies nearest to them are one cluster (the identification does not separate them).
@@ -119,19 +120,23 @@ def cluster_of(clusters: Sequence[Sequence[int]], j: int) -> tuple[int, ...]:
     return next((tuple(c) for c in clusters if j in c), (int(j),))
 
 
+def paired_into(pairs: Mapping[int, int], members: Sequence[int]) -> list[int]:
+    """The test modes that ``pairs`` (test mode → model mode) pairs into ``members``, ascending."""
+    at = set(int(j) for j in members)
+    return sorted(int(i) for i, j in pairs.items() if int(j) in at)
+
+
 @dataclass(frozen=True, eq=False)
 class SpanFits:
     """Every test mode against every cluster's span (:func:`span_fits`): ``members`` the
     clustered model modes, cluster by cluster; ``block`` each one's cluster (index into
     ``clusters``); ``share`` the test shapes' MAC with each cluster's span (``n_clusters ×
-    n_test``); ``coef`` the least-squares coefficients of the identified (raw) shapes on their
-    cluster's modes (``n_members × n_test``, each column nonzero in each cluster's rows: ``r ≈ V a``)."""
+    n_test``)."""
 
     clusters: tuple[tuple[int, ...], ...]
     members: np.ndarray
     block: np.ndarray
     share: np.ndarray
-    coef: np.ndarray
 
     def of(self, j: int) -> int:
         """The cluster of model mode ``j`` (index into ``clusters``), −1 for none."""
@@ -146,49 +151,67 @@ def span_fits(obs: Observations, pred: Prediction, clusters: Sequence[Sequence[i
     clusters = tuple(tuple(int(j) for j in c) for c in clusters)
     n = obs.n_modes
     if not clusters:
-        return SpanFits((), np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros((0, n)), np.zeros((0, n), dtype=complex))
+        return SpanFits((), np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros((0, n)))
     members = np.array([j for c in clusters for j in c])
     sizes = [len(c) for c in clusters]
     block = np.repeat(np.arange(len(clusters)), sizes)
     V = pred.shapes[:, members]
     Vh = V.conj().T
     G = np.where(block[:, None] == block[None, :], Vh @ V, 0.0)
-    B = Vh @ np.concatenate([obs.shapes, obs.raw_shapes], axis=1)
-    X = np.linalg.solve(G, B)
-    share = span_correlation(B[:, :n], X[:, :n], np.sum(np.abs(obs.shapes) ** 2, axis=0), starts=np.cumsum([0] + sizes[:-1]))
-    return SpanFits(clusters, members, block, share, X[:, n:])
+    B = Vh @ obs.shapes
+    share = span_correlation(B, np.linalg.solve(G, B), np.sum(np.abs(obs.shapes) ** 2, axis=0), starts=np.cumsum([0] + sizes[:-1]))
+    return SpanFits(clusters, members, block, share)
 
 
-def _participation(pred: Prediction, members: np.ndarray, coef: np.ndarray) -> np.ndarray:
-    """The participation at the sensors of the combinations ``coef`` (columns, ``r ≈ V a``) of
-    the modes ``members``: a combination ``V q`` of modes scaled ``ψᵀAψ = 1`` with ``qᵀq = 1``
-    (any rotation of a degenerate pair) is identified as ``r = c V q`` with participation
-    ``V_s q / c``, i.e. ``V_s a / (aᵀa)``; for one mode ``a = c``: its outputs over its scale."""
-    return (pred.outputs[:, members] @ coef) / np.sum(coef * coef, axis=0)[None, :]
+def _participation(obs: Observations, pred: Prediction, members: Sequence[int], tests: Sequence[int]) -> np.ndarray:
+    """The participation at the sensors (columns, one per test mode of ``tests``) that the model's
+    modes ``members`` predict for the test modes paired into them, taken together.
+
+    The model's residue of its modes at the test DOFs and the sensors is ``V_t V_sᵀ`` (modes
+    scaled ``ψᵀAψ = 1``), the same for any rotation of them; the test's modes share it out,
+    ``Σ_i r_i L_iᵀ`` over its modes there. Given the identified (raw) shapes ``R = [r_1 … r_m]``,
+    the participations are the least-squares solution of ``(P R) Lᵀ = V_t V_sᵀ`` in the span of
+    ``V_t`` (``P`` its orthogonal projector; what leaves the span is the shape's residual):
+    with ``V_t = Q T`` (QR) and ``Y = Qᴴ R``, ``Lᵀ = Y⁺ T V_sᵀ``. No inverse of ``V_t``'s Gram
+    matrix, so modes nearly parallel at the test DOFs cost nothing in conditioning. It is the
+    exact dual ``V_s A⁻ᵀ`` when ``m = k`` test modes are the combinations ``R = V_t A`` of the
+    ``k`` modes (any ``A``, not only a rotation), ``V_s conj(V_tᴴ r)/‖P r‖²`` for one test
+    mode, and ``ψ_s/c`` (its outputs over its scale, ``r = c ψ_t``) for one model mode.
+    Directions in which the test modes' shapes within the span are parallel to within their
+    noise (singular values of ``Y``, its columns scaled to unit shapes, below the largest shape
+    σ of ``tests`` before the continuation's widening) are not resolved by the test and left
+    out (the least-norm split; the strongest is always kept)."""
+    Q, T = np.linalg.qr(pred.shapes[:, list(members)])
+    R = obs.raw_shapes[:, list(tests)]
+    norm = np.linalg.norm(R, axis=0)
+    U, s, Wh = np.linalg.svd((Q.conj().T @ R) / norm[None, :], full_matrices=False)
+    keep = s > float(np.max(obs.shape_sigma[list(tests)])) / obs.scale
+    keep[0] = True  # the test sees the cluster: its strongest direction at least
+    # Y⁺ = diag(1/‖r‖) (Y/‖r‖)⁺, truncated to the resolved directions
+    Y_pinv = (Wh[keep].conj().T / s[keep][None, :]) @ U[:, keep].conj().T / norm[:, None]
+    return (Y_pinv @ T @ pred.outputs[:, list(members)].T).T
 
 
 def _clustered(fits: SpanFits, ti: np.ndarray, mj: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The pairs ``ti → mj`` whose model mode is in a cluster: their positions, MAC with the
-    cluster's span and the coefficients of their shapes on its modes (zero outside it)."""
+    cluster's span and the cluster (index into ``fits.clusters``)."""
     at = {int(j): int(b) for j, b in zip(fits.members, fits.block)}
     pos = np.array([a for a, j in enumerate(mj) if int(j) in at], dtype=int)
-    if pos.size == 0:
-        return pos, np.zeros(0), np.zeros((fits.members.size, 0), dtype=complex)
-    blocks = np.array([at[int(mj[a])] for a in pos])
-    coef = np.where(fits.block[:, None] == blocks[None, :], fits.coef[:, ti[pos]], 0.0)
-    return pos, fits.share[blocks, ti[pos]], coef
+    blocks = np.array([at[int(mj[a])] for a in pos], dtype=int)
+    return pos, fits.share[blocks, ti[pos]], blocks
 
 
 def paired_fit(obs: Observations, pred: Prediction, tests: Sequence[int], members: Sequence[int]) -> tuple[np.ndarray, np.ndarray | None]:
-    """Test modes ``tests`` against the model modes ``members`` taken together: each shape's
-    MAC with their span (the MAC with the one mode for a single one; :func:`span_fits`) and the
-    participation at the sensors (columns; None without sensors) that the combination of them
-    making its shape predicts (:func:`_participation`)."""
+    """Test modes ``tests`` (those paired into ``members``) against the model modes ``members``
+    taken together: each shape's MAC with their span (the MAC with the one mode for a single
+    one; :func:`span_fits`) and the participation at the sensors (columns; None without
+    sensors) that the model's residue of them predicts given the test modes' shapes
+    (:func:`_participation`)."""
     fits = span_fits(obs, pred, [tuple(members)])
     ti = list(tests)
     if obs.participation is None or pred.outputs.shape[0] == 0:
         return fits.share[0, ti], None
-    return fits.share[0, ti], _participation(pred, fits.members, fits.coef[:, ti])
+    return fits.share[0, ti], _participation(obs, pred, members, ti)
 
 
 def pair_prediction(obs: Observations, pred: Prediction, *, min_mac: float = 0.4, max_df: float = 0.15, frequency_weight: float = 0.5,
@@ -265,7 +288,7 @@ def residuals(obs: Observations, pred: Prediction, *, modes: Sequence[int] | Non
         uv = np.sum(V.conj() * obs.shapes[:, ti], axis=0)
         mac = np.minimum(np.abs(uv) ** 2 / vv, 1.0)
         # the test modes paired into a cluster: against the cluster's span
-        grouped, share, coef = _clustered(fits, ti, mj)
+        grouped, share, blocks = _clustered(fits, ti, mj)
         mac[grouped] = share
         r_f = (pred.frequency[mj] - obs.frequency[ti]) / obs.frequency_sigma[ti]
         r_z = (pred.damping[mj] - obs.damping[ti]) / obs.damping_sigma[ti]
@@ -274,8 +297,12 @@ def residuals(obs: Observations, pred: Prediction, *, modes: Sequence[int] | Non
             c_raw = np.sum(V.conj() * obs.raw_shapes[:, ti], axis=0) / vv
             L = obs.participation[:, ti]
             L_hat = pred.outputs[:, mj] / c_raw[None, :]
-            if grouped.size:
-                L_hat[:, grouped] = _participation(pred, fits.members, coef)
+            # the test modes paired into a cluster: its residue shared out among all of them
+            for b in np.unique(blocks):
+                c = fits.clusters[b]
+                tests = paired_into(pairs, c)
+                at = grouped[blocks == b]
+                L_hat[:, at] = _participation(obs, pred, c, tests)[:, [tests.index(int(i)) for i in ti[at]]]
             err = np.linalg.norm(L - L_hat, axis=0) / np.linalg.norm(L, axis=0)
             r_l = err / obs.participation_sigma[ti]
         else:

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from correlation.diagnose.observations import NoiseModel, Observations
-from correlation.diagnose.residuals import Prediction, mode_clusters, pair_prediction, residuals
+from correlation.diagnose.residuals import Prediction, mode_clusters, pair_prediction, paired_fit, residuals
 from ema import DOF
 from ema.mac import correlation_matrix, subspace_correlation
 
@@ -136,3 +136,105 @@ def test_a_model_change_that_rotates_a_cluster_buys_nothing(deg):
     rotated = residuals(obs, _prediction([20.0, 20.05], [0.02, 0.02], V @ _rotation(deg)))
     assert base.clusters == rotated.clusters == ((0, 1),)
     assert np.allclose(base.raw[:, 2:], rotated.raw[:, 2:], atol=1e-9) and abs(base.raw[0, 2]) < 1e-6, (base.raw, rotated.raw)
+
+
+def _per_mode_participation(pred: Prediction, members, raw: np.ndarray) -> np.ndarray:
+    """The cluster's participation of 9e32820, mode by mode (reference only): each test shape's
+    least-squares coefficients ``a`` on the cluster's modes (``r ≈ V a``) read as a rotation
+    ``r = c V q`` of modes scaled ``ψᵀAψ = 1``, ``L = V_s q / c = V_s a / (aᵀa)``."""
+    a = np.linalg.lstsq(pred.shapes[:, list(members)], raw, rcond=None)[0]
+    return pred.outputs[:, list(members)] @ a / np.sum(a * a, axis=0)
+
+
+def _z_participation(obs: Observations, L_hat: np.ndarray) -> np.ndarray:
+    L = obs.participation
+    return np.linalg.norm(L - L_hat, axis=0) / np.linalg.norm(L, axis=0) / obs.participation_sigma
+
+
+def _identified(f, raw, part) -> Observations:
+    """Test modes with the given raw shapes and participations (ζ 2 %, the helpers' noise)."""
+    n = raw.shape[1]
+    zero = np.zeros(n)
+    return Observations(frequency=np.asarray(f, float), frequency_std=np.full(n, 0.05), damping=np.full(n, 0.02), damping_std=np.full(n, 1e-4),
+                        shapes=raw / np.linalg.norm(raw, axis=0), raw_shapes=raw, shape_noise=np.full(n, 1e-4),
+                        dofs=tuple(DOF(k + 1, 3) for k in range(_N_DOFS)), participation=part, participation_noise=np.full(n, 1e-4),
+                        references=(DOF(1, 3), DOF(2, 3)), window_damping=zero, overlap=zero, mpc=np.ones(n), modes=np.arange(n), noise=NoiseModel())
+
+
+def test_a_clusters_participation_is_its_residue_shared_out_among_its_test_modes():
+    # seed 21 case 31's mechanism: the identification returns two combinations of an unresolved
+    # pair that are not a rotation (not orthogonal, scales apart; the pair orthonormal at the
+    # test DOFs), R = V A; their residues sum to the model's, Σ r_i L_iᵀ = V_t V_sᵀ, so their
+    # participations are the dual V_s A⁻ᵀ
+    V = _basis()[:, :2]
+    pred = _prediction([20.0, 20.05], [0.02, 0.021], V)
+    A = np.column_stack([(0.7 - 0.2j) * np.array([math.cos(0.3), math.sin(0.3)]), (0.25 + 0.1j) * np.array([math.cos(1.1), math.sin(1.1)])])
+    obs = _identified([20.0, 20.05], V @ A, V[:2] @ np.linalg.inv(A).T)
+    res = residuals(obs, pred)
+    assert res.clusters == ((0, 1),) and res.pairs == {0: 0, 1: 1}
+    # no residual beyond round-off (measured ≤ 5e-14 σ)
+    assert np.all(np.abs(res.raw[:, 3]) < 1e-9), res.raw
+    # mode by mode, as a rotation each: 47.6 and 98.0 σ (measured)
+    old = _z_participation(obs, _per_mode_participation(pred, [0, 1], obs.raw_shapes))
+    assert old == pytest.approx([47.61, 98.03], abs=0.01)
+
+
+@pytest.mark.parametrize("eta, old_z", [(0.0, 22.87), (0.003, 15.14)])
+def test_a_pair_parallel_at_the_test_dofs_predicts_the_merged_residue(eta, old_z):
+    # two modes 0.03 Hz apart, nearly parallel at the test DOFs (MAC 0.9999, ε = 0.01) and
+    # distinct at the sensors: the test sees one mode, the rank-1 part of the pair's residue
+    # V_t V_sᵀ (identified shape r, participation (V_t V_sᵀ)ᵀ r̄/‖r‖²), plus shape noise η ‖r‖
+    # partly inside the span. The residue's participation is the test's (η = 0: round-off),
+    # the noise moving it by ~η; the combination fitted to the shape (r ≈ V a, ill-conditioned:
+    # the noise along the pair's difference moves a by η/ε) is tens of σ off either way
+    B = _basis()
+    Vt = np.column_stack([B[:, 0], B[:, 0] + 0.01 * B[:, 1]]).astype(complex)
+    Vs = 0.5 * np.array([[1.0, 0.2], [0.3, -0.8]], dtype=complex)
+    pred = Prediction(poles=_poles([20.0, 20.03], [0.02] * 2), shapes=Vt, outputs=Vs, undamped_frequency=np.array([20.0, 20.03]))
+    U, S, Wh = np.linalg.svd(Vt @ Vs.T)
+    c = 0.7 - 0.2j
+    raw = c * U[:, :1] + eta * abs(c) * (0.6 * B[:, [1]] + 0.8 * B[:, [2]])
+    obs = _identified([20.02], raw, S[0] * Wh[:1].conj().T / c)
+    res = residuals(obs, pred)
+    assert res.clusters == ((0, 1),) and res.pairs == {0: 1}
+    # measured: 2.5e-14 and 1.33e-3 σ (σ 0.0102); the per-mode reading 22.87 and 15.14 σ
+    assert abs(res.raw[0, 3]) < (1e-9 if eta == 0 else 2e-3), res.raw
+    assert _z_participation(obs, _per_mode_participation(pred, [0, 1], raw))[0] == pytest.approx(old_z, abs=0.01)
+
+
+def test_a_rotation_of_a_resolved_pair_reads_alike_by_residue_and_by_rotation():
+    # a rotation of an orthonormal pair with one scale (the identification's exact case): the
+    # residue's participation is the rotation's V_s q / c (measured 1.1e-16 apart)
+    V = _basis()[:, :2]
+    obs = _observations([20.0, 20.05], [0.02, 0.021], _rotation(40))
+    pred = _prediction([20.0, 20.05], [0.02, 0.021], V)
+    _, L_hat = paired_fit(obs, pred, [0, 1], [0, 1])
+    assert np.abs(L_hat - _per_mode_participation(pred, [0, 1], obs.raw_shapes)).max() < 1e-12
+    assert np.abs(L_hat - obs.participation).max() < 1e-12
+
+
+@pytest.mark.parametrize("delta", [1e-3, 0.3])
+def test_test_modes_parallel_within_the_span_share_its_residue(delta):
+    # two test modes whose shapes in the pair's span are parallel to within δ (a combination
+    # identified twice, the second with a part outside the span): below the shapes' σ (0.0102)
+    # the test does not resolve their difference and the residue along it is not charged —
+    # the two share the one mode's residue, Σ s_i L̂_i = s_1 L̂(r_1 alone) with P r_i = s_i ŵ
+    # (least norm in unit shapes: L̂_i ∝ s̄_i/‖r_i‖²); above it (δ = 0.3) they are two resolved combinations, the exact dual
+    V = _basis()[:, :2]
+    pred = _prediction([20.0, 20.05], [0.02, 0.021], V)
+    q1 = np.array([math.cos(0.4), math.sin(0.4)])
+    q2 = np.array([-math.sin(0.4), math.cos(0.4)])
+    out = _basis()[:, 3]
+    raw = np.column_stack([(0.7 - 0.2j) * V @ q1, (0.3 + 0.1j) * (V @ (q1 + delta * q2) + 0.5 * out)])
+    obs = _identified([20.0, 20.05], raw, np.ones((2, 2), complex))
+    _, L_hat = paired_fit(obs, pred, [0, 1], [0, 1])
+    if delta < 0.01:
+        s = (V @ q1).conj() @ raw
+        _, one = paired_fit(obs, pred, [0], [0, 1])
+        # to O(δ): measured 4.5e-5 of |L̂| ≈ 0.8
+        assert np.abs(L_hat @ s - s[0] * one[:, 0]).max() < 1e-4
+        # bounded: measured |L̂| 0.453 and 0.834 (the untruncated dual: 194 and 449, ~1/δ)
+        assert np.linalg.norm(L_hat, axis=0) == pytest.approx([0.453, 0.834], abs=1e-3)
+    else:
+        A = np.linalg.lstsq(V, raw, rcond=None)[0]
+        assert np.abs(L_hat - V[:2] @ np.linalg.inv(A).T).max() < 1e-12
