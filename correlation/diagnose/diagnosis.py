@@ -103,13 +103,6 @@ NEAR_EXTENT = 0.2
 SIGNED_DAMPING = 0.02
 
 
-def span_share(u: np.ndarray, V: np.ndarray) -> float:
-    """``‖P u‖² / ‖u‖²`` with ``P`` the orthogonal projector on the span of the columns of ``V``:
-    1 when ``u`` is any combination of them (two close modes mix freely in an identification;
-    :func:`ema.mac.subspace_correlation`)."""
-    return float(subspace_correlation(u, V))
-
-
 def cluster_shape_error(obs: Observations, pred: Any, pairs: Mapping[int, int], close: np.ndarray) -> float:
     """The model's own shape error in a cluster of close modes: the mean over the test modes
     paired to a mode of ``close`` of ``1 − MAC`` with their partner, less what their own
@@ -226,7 +219,7 @@ def lone_modes(engine: Engine, obs: Observations, lone: Sequence[int], candidate
             at: dict[int, list[int]] = {}
             for j, nd in enumerate(fe_nodes):
                 at.setdefault(int(nd), []).append(j)
-            spans = {nd: span_share(u, cols[:, js]) for nd, js in at.items()}
+            spans = {nd: float(subspace_correlation(u, cols[:, js])) for nd, js in at.items()}
             best = max(spans, key=lambda nd: spans[nd])
             k = max(at[best], key=lambda j: fit[j])
             share = spans[best]
@@ -236,7 +229,7 @@ def lone_modes(engine: Engine, obs: Observations, lone: Sequence[int], candidate
         region = part_at(node)
         f = obs.frequency[i]
         close = np.flatnonzero(np.abs(pred.frequency - f) <= LONE_DF * 0.3 * f)
-        mix = span_share(obs.shapes[:, i], pred.shapes[:n_test, close])
+        mix = float(subspace_correlation(obs.shapes[:, i], pred.shapes[:n_test, close]))
         # the shape's distance from every combination of the close model modes (√(1 − MAC) is
         # what a shape σ measures), in standard deviations of the identified shape combined
         # with the model's own shape error in the cluster
