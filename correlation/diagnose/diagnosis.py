@@ -203,6 +203,11 @@ def lone_modes(engine: Engine, obs: Observations, lone: Sequence[int], candidate
     n_test = obs.shapes.shape[0]
     part_at = part_locator(s, candidates)
     total = s.total_mass()
+    # by node: each node's DOF columns, the same for every lone mode
+    at: dict[int, list[int]] = {}
+    if by_node:
+        for j, nd in enumerate(fe_nodes):
+            at.setdefault(int(nd), []).append(j)
     out = []
     for i in lone:
         moves = int(np.argmax(np.abs(obs.shapes[:, i])))
@@ -216,9 +221,6 @@ def lone_modes(engine: Engine, obs: Observations, lone: Sequence[int], candidate
         k = int(np.argmax(fit))
         share = float(fit[k])
         if by_node:
-            at: dict[int, list[int]] = {}
-            for j, nd in enumerate(fe_nodes):
-                at.setdefault(int(nd), []).append(j)
             spans = {nd: float(subspace_correlation(u, cols[:, js])) for nd, js in at.items()}
             best = max(spans, key=lambda nd: spans[nd])
             k = max(at[best], key=lambda j: fit[j])
