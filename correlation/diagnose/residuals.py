@@ -30,7 +30,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from correlation.compare.pairing import assign_modes
-from ema.mac import correlation_matrix, span_correlation
+from ema.mac import correlation_matrix
 
 from .observations import Observations
 from .reduced import PoleSet
@@ -130,13 +130,15 @@ def paired_into(pairs: Mapping[int, int], members: Sequence[int]) -> list[int]:
 class SpanFits:
     """Every test mode against every cluster's span (:func:`span_fits`): ``members`` the
     clustered model modes, cluster by cluster; ``block`` each one's cluster (index into
-    ``clusters``); ``share`` the test shapes' MAC with each cluster's span (``n_clusters ×
-    n_test``)."""
+    ``clusters``); ``bases`` each cluster's span as ``(Q, T)``, its modes at the test DOFs
+    ``V = Q T`` (QR: ``Q`` orthonormal, ``T`` upper triangular); ``share`` the test shapes' MAC
+    with each cluster's span, ``‖Qᴴu‖²/‖u‖²`` (``n_clusters × n_test``)."""
 
     clusters: tuple[tuple[int, ...], ...]
     members: np.ndarray
     block: np.ndarray
     share: np.ndarray
+    bases: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
 
     def of(self, j: int) -> int:
         """The cluster of model mode ``j`` (index into ``clusters``), −1 for none."""
@@ -145,27 +147,25 @@ class SpanFits:
 
 
 def span_fits(obs: Observations, pred: Prediction, clusters: Sequence[Sequence[int]]) -> SpanFits:
-    """:class:`SpanFits` from one product of the clustered modes with the test shapes (the
-    clusters are disjoint: their Gram matrices are the diagonal blocks of one;
-    :func:`ema.mac.span_correlation`)."""
+    """:class:`SpanFits`: one QR of each cluster's modes at the test DOFs, the test shapes
+    projected on it (the share is :func:`ema.mac.subspace_correlation`'s, from the orthonormal
+    basis instead of the Gram matrix)."""
     clusters = tuple(tuple(int(j) for j in c) for c in clusters)
     n = obs.n_modes
     if not clusters:
         return SpanFits((), np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros((0, n)))
     members = np.array([j for c in clusters for j in c])
-    sizes = [len(c) for c in clusters]
-    block = np.repeat(np.arange(len(clusters)), sizes)
-    V = pred.shapes[:, members]
-    Vh = V.conj().T
-    G = np.where(block[:, None] == block[None, :], Vh @ V, 0.0)
-    B = Vh @ obs.shapes
-    share = span_correlation(B, np.linalg.solve(G, B), np.sum(np.abs(obs.shapes) ** 2, axis=0), starts=np.cumsum([0] + sizes[:-1]))
-    return SpanFits(clusters, members, block, share)
+    block = np.repeat(np.arange(len(clusters)), [len(c) for c in clusters])
+    bases = tuple(tuple(np.linalg.qr(pred.shapes[:, list(c)])) for c in clusters)
+    norms = np.sum(np.abs(obs.shapes) ** 2, axis=0)
+    inside = np.array([np.sum(np.abs(Q.conj().T @ obs.shapes) ** 2, axis=0) for Q, _ in bases])
+    share = np.minimum(np.where(norms > 0, inside / np.where(norms > 0, norms, 1.0), 0.0), 1.0)
+    return SpanFits(clusters, members, block, share, bases)
 
 
-def _participation(obs: Observations, pred: Prediction, members: Sequence[int], tests: Sequence[int]) -> np.ndarray:
+def _participation(obs: Observations, pred: Prediction, fits: SpanFits, b: int, tests: Sequence[int]) -> np.ndarray:
     """The participation at the sensors (columns, one per test mode of ``tests``) that the model's
-    modes ``members`` predict for the test modes paired into them, taken together.
+    modes of cluster ``b`` of ``fits`` predict for the test modes paired into them, taken together.
 
     The model's residue of its modes at the test DOFs and the sensors is ``V_t V_sᵀ`` (modes
     scaled ``ψᵀAψ = 1``), the same for any rotation of them; the test's modes share it out,
@@ -181,7 +181,7 @@ def _participation(obs: Observations, pred: Prediction, members: Sequence[int], 
     noise (singular values of ``Y``, its columns scaled to unit shapes, below the largest shape
     σ of ``tests`` before the continuation's widening) are not resolved by the test and left
     out (the least-norm split; the strongest is always kept)."""
-    Q, T = np.linalg.qr(pred.shapes[:, list(members)])
+    Q, T = fits.bases[b]
     R = obs.raw_shapes[:, list(tests)]
     norm = np.linalg.norm(R, axis=0)
     U, s, Wh = np.linalg.svd((Q.conj().T @ R) / norm[None, :], full_matrices=False)
@@ -189,7 +189,7 @@ def _participation(obs: Observations, pred: Prediction, members: Sequence[int], 
     keep[0] = True  # the test sees the cluster: its strongest direction at least
     # Y⁺ = diag(1/‖r‖) (Y/‖r‖)⁺, truncated to the resolved directions
     Y_pinv = (Wh[keep].conj().T / s[keep][None, :]) @ U[:, keep].conj().T / norm[:, None]
-    return (Y_pinv @ T @ pred.outputs[:, list(members)].T).T
+    return (Y_pinv @ T @ pred.outputs[:, list(fits.clusters[b])].T).T
 
 
 def _clustered(fits: SpanFits, ti: np.ndarray, mj: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -211,7 +211,7 @@ def paired_fit(obs: Observations, pred: Prediction, tests: Sequence[int], member
     ti = list(tests)
     if obs.participation is None or pred.outputs.shape[0] == 0:
         return fits.share[0, ti], None
-    return fits.share[0, ti], _participation(obs, pred, members, ti)
+    return fits.share[0, ti], _participation(obs, pred, fits, 0, ti)
 
 
 def pair_prediction(obs: Observations, pred: Prediction, *, min_mac: float = 0.4, max_df: float = 0.15, frequency_weight: float = 0.5,
@@ -299,10 +299,9 @@ def residuals(obs: Observations, pred: Prediction, *, modes: Sequence[int] | Non
             L_hat = pred.outputs[:, mj] / c_raw[None, :]
             # the test modes paired into a cluster: its residue shared out among all of them
             for b in np.unique(blocks):
-                c = fits.clusters[b]
-                tests = paired_into(pairs, c)
+                tests = paired_into(pairs, fits.clusters[b])
                 at = grouped[blocks == b]
-                L_hat[:, at] = _participation(obs, pred, c, tests)[:, [tests.index(int(i)) for i in ti[at]]]
+                L_hat[:, at] = _participation(obs, pred, fits, int(b), tests)[:, [tests.index(int(i)) for i in ti[at]]]
             err = np.linalg.norm(L - L_hat, axis=0) / np.linalg.norm(L, axis=0)
             r_l = err / obs.participation_sigma[ti]
         else:

@@ -83,7 +83,7 @@ from .fit import SCHEDULE, Fit, fit_effects, profile_gain, profiled
 from .library import LEVELS, MERGEABLE_TYPES, Candidate, acts_on
 from .localize import channel_gains
 from .observations import Observations
-from .residuals import cluster_of, pair_prediction, residuals
+from .residuals import pair_prediction, residuals, span_fits
 
 __all__ = ["SelectionSettings", "Step", "Selection", "select_effects", "prediction_distance", "score_test", "profile_gain", "goodness_of_fit",
            "sensitivity_vectors", "sensitivity_aliases", "prior_log_odds", "backward_check", "Merge", "merge_members",
@@ -737,8 +737,9 @@ def sensitivity_vectors(engine: Engine, obs: Observations, current: Fit, candida
     paired_obs = obs.select(ti)
     V0 = pred0.shapes[:, mj]
     V0 = V0 / np.linalg.norm(V0, axis=0)
-    spans = {a: np.linalg.qr(pred0.shapes[:, list(cl)])[0] for a, cl in ((a, cluster_of(current.residuals.clusters, int(j))) for a, j in enumerate(mj))
-             if len(cl) > 1}
+    # each clustered mode's span: the orthonormal basis residuals.span_fits makes of its cluster
+    fits = span_fits(obs, pred0, current.residuals.clusters)
+    spans = {a: fits.bases[b][0] for a, b in enumerate(fits.of(int(j)) for j in mj) if b >= 0}
     out: dict[str, np.ndarray] = {}
     for c in candidates:
         step = _sensitivity_step(c)

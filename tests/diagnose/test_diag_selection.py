@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from correlation.diagnose import diagnose
+from correlation.diagnose.stepwise import sensitivity_vectors
 
 from diag_helpers import synthetic_test
 
@@ -89,6 +90,18 @@ def test_too_few_dofs_says_which_candidates_look_alike(three_dofs):
     pairs = {(a["a"], a["b"]) for a in d.aliases}
     assert ("mass:left_foot", "mass:right_foot") in pairs
     assert any("cannot tell them apart" in n and "mass:left_foot ~ mass:right_foot" in n for n in d.notes)
+
+
+def test_the_feet_masses_sensitivities_at_three_top_beam_dofs_are_measured(three_dofs):
+    # the |cos| the strict xfail above names, at the null model as the diagnosis takes it: a
+    # clustered mode's shape change measured as what leaves its cluster's span, the span's
+    # orthonormal basis the one residuals.span_fits makes (measured 0.95338, within 1e-5 also
+    # with the stepwise's own QR of each cluster, 2fe7d72)
+    d = three_dofs
+    feet = [c for c in d.engine.candidates if c.name in ("mass:left_foot", "mass:right_foot")]
+    g = sensitivity_vectors(d.engine, d.observations, d.selection.null, feet)
+    a, b = (g[c.name] / np.linalg.norm(g[c.name]) for c in feet)
+    assert abs(a @ b) == pytest.approx(0.95338, abs=1e-5), repr(abs(a @ b))
 
 
 def test_too_few_modes_flags_the_look_alikes_of_the_chosen_effect(lab):
