@@ -48,7 +48,6 @@ __all__ = [
     "correlation_matrix",
     "paired_correlation",
     "subspace_correlation",
-    "span_correlation",
     "macx_gradient",
     "as_shape_matrix",
     "as_shape_vector",
@@ -129,7 +128,7 @@ def subspace_correlation(a: np.ndarray, basis: np.ndarray) -> np.ndarray:
 
     ``a`` is ``(n_dofs, n)`` or ``(n_dofs,)``, ``basis`` ``(n_dofs, k)`` with independent
     columns; returns ``n`` values (a scalar array for a vector), 0 for a zero column or an empty
-    basis. :func:`span_correlation` is the kernel, from products already made."""
+    basis: ``Re(pᴴ G⁻¹ p)/aᴴa`` with ``p = Bᴴa`` and ``G = BᴴB``, at most 1."""
     a = np.asarray(a)
     b = np.asarray(basis)
     a2 = a[:, None] if a.ndim == 1 else a
@@ -138,20 +137,9 @@ def subspace_correlation(a: np.ndarray, basis: np.ndarray) -> np.ndarray:
     else:
         bh = b.conj().T
         products = bh @ a2
-        out = span_correlation(products, np.linalg.solve(bh @ b, products), np.sum(np.abs(a2) ** 2, axis=0))
+        inside = np.sum(np.real(products.conj() * np.linalg.solve(bh @ b, products)), axis=0)
+        out = np.minimum(_ratio(inside, np.sum(np.abs(a2) ** 2, axis=0)), 1.0)
     return out[0] if a.ndim == 1 else out
-
-
-def span_correlation(products: np.ndarray, solved: np.ndarray, norms: np.ndarray, *, starts: Any = None) -> np.ndarray:
-    """The kernel of :func:`subspace_correlation` (no checks): from ``products = Bᴴa``
-    (``k × n``), ``solved = G⁻¹ products`` (``G = BᴴB``, the basis' Gram matrix) and ``norms =
-    aᴴa`` (``n``), ``‖P a‖²/‖a‖² = Re(pᴴ G⁻¹ p)/aᴴa``, at most 1 (0 for a zero column). With
-    ``starts`` (the first row of each of several bases stacked in ``B``, ascending from 0; ``G``
-    block-diagonal, one block per basis) the result is ``(n_bases, n)``: every column of ``a``
-    against every basis at once."""
-    p = np.real(products.conj() * solved)
-    total = np.sum(p, axis=0) if starts is None else np.add.reduceat(p, np.asarray(starts, dtype=int), axis=0)
-    return np.minimum(_ratio(total, np.asarray(norms, dtype=float)), 1.0)
 
 
 def macx_gradient(a: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray]:
