@@ -83,11 +83,11 @@ from .fit import SCHEDULE, Fit, fit_effects, profile_gain, profiled
 from .library import LEVELS, MERGEABLE_TYPES, Candidate, acts_on
 from .localize import channel_gains
 from .observations import Observations
-from .residuals import cluster_of, pair_prediction, residuals
+from .residuals import Residuals, cluster_of, pair_prediction, residuals
 
 __all__ = ["SelectionSettings", "Step", "Selection", "select_effects", "prediction_distance", "score_test", "profile_gain", "goodness_of_fit",
            "sensitivity_vectors", "sensitivity_aliases", "prior_log_odds", "backward_check", "Merge", "merge_members",
-           "screened_pool", "pairing_only", "NUMERICAL_FAILURES"]
+           "screened_pool", "pairing_only", "NUMERICAL_FAILURES", "frequency_tail"]
 
 #: The failures of a candidate's fit that leave the candidate out (said in the notes): numerical
 #: trouble only — anything else is a bug and surfaces.
@@ -119,6 +119,16 @@ class SelectionSettings:
         calibration campaigns of the widened generator, seed 9001 (``benchmarks/calibrate_unexplained.py``:
         24.7; 5.07, 6.48, 5.71, 7.65); the gain's 0.05 is kept from issue 7's calibration, above the
         0.017 these cases leave (1.2 × would be 0.020).
+    few_modes_alpha, few_modes_k
+        The few-mode test (:func:`frequency_tail`): the final model — the nominal when nothing
+        was selected — leaves a gap unexplained where the frequency residuals of its ``k``
+        (2 … ``few_modes_k``) worst paired modes are together less probable than
+        ``few_modes_alpha`` under the noise model's own Student-t (ν), the multiplicity of the
+        modes and of the ``k`` tried taken into account: a gap carried by a few modes, which the
+        means above average away (an extra body whose own modes are unseen; half of a part
+        changed, read as the whole part). Calibrated on the noise model, not on campaigns: a
+        correct model is called unexplained by it with probability at most ``few_modes_alpha``
+        where the noise model holds.
     margin
         Log-evidence margin within which an alternative may be indistinguishable.
     distinct
@@ -148,6 +158,8 @@ class SelectionSettings:
     unexplained_misfit: float = 29.6
     unexplained_kind: tuple[float, float, float, float] = (6.1, 7.8, 6.9, 9.2)
     unexplained_gain: float = 0.05
+    few_modes_alpha: float = 0.01
+    few_modes_k: int = 5
     margin: float = 6.0
     distinct: float = 1.0
     grid_points: int = 9
@@ -704,7 +716,51 @@ def goodness_of_fit(obs: Observations, fit: Fit, settings: SelectionSettings) ->
     for g in gains:
         if g["log_gain"] is not None and abs(g["log_gain"]) > settings.unexplained_gain:
             failed.append(f"sensor {g['sensor']} sees the modes scaled by {g['gain']:.3f} (|log| > {settings.unexplained_gain:g}): a calibration error?")
-    return {"misfit_per_mode": total, "misfit_per_kind": dict(zip(("frequency", "damping", "shape", "participation"), per_kind)), "sensors": gains, "failed": failed}
+    tail = frequency_tail(fit.residuals, obs.noise.nu, k_max=settings.few_modes_k)
+    if tail["p"] < settings.few_modes_alpha:
+        failed.append(f"the frequencies of {tail['k']} of the {tail['n']} paired modes are off by " + ", ".join(f"{z:.1f}" for z in tail["z"])
+                      + f" standard deviations: together less probable than {settings.few_modes_alpha:g} under the noise model (P = {tail['p']:.2g}), "
+                      "a gap carried by a few modes")
+    return {"misfit_per_mode": total, "misfit_per_kind": dict(zip(("frequency", "damping", "shape", "participation"), per_kind)), "sensors": gains,
+            "frequency_tail": tail, "failed": failed}
+
+
+def frequency_tail(res: Residuals, nu: float, *, k_min: int = 2, k_max: int = 5) -> dict[str, Any]:
+    """The few-mode gap test: how probable, under the noise model, the frequency residuals of
+    the worst paired modes are together (the modes' multiplicity taken into account).
+
+    The normalised frequency residuals ``z`` of a correct model are Student-t with ``nu``
+    degrees of freedom (the robust likelihood's own model, :meth:`.NoiseModel.robust`, its
+    floors calibrated on null campaigns). For the k-th largest ``|z|`` of the n paired modes,
+    the probability that at least k of n such residuals are that large is the binomial tail
+    ``P(B ≥ k)``, ``B ~ Bin(n, p)``, ``p = 2 T_ν(−|z|_(k))``; the test's P is the smallest of
+    these over k = ``k_min`` … ``k_max``, times the number of k tried (Bonferroni).
+
+    At least two modes (``k_min``): one mode far off is what the robust likelihood is there to
+    discount — a badly identified pole (calibration seed 11's null case 22: a 29.96 Hz pole of
+    MPC 0.47 beside the model's 29.40/29.43 Hz pair, 58 σ off in frequency, 315 σ in damping)
+    —, while a change the library lacks moves every mode that moves at its place, and a
+    resonator pushes the modes on both sides of its tuning: more than one. Three modes at 12,
+    8 and 7 σ among 20 are improbable under ν = 4 (P 4.7e-5); one at 12 σ alone is not tested.
+    Frequencies only: they are what the identification measures best and what a structural
+    change moves first; damping, shape and participation residuals carry the identification's
+    biases near the band's edges and in clusters.
+
+    Returns ``{"p", "k", "n", "z"}`` (``z`` the k largest ``|z|``; P 1 and k 0 with fewer than
+    ``k_min`` paired modes)."""
+    from scipy import stats
+
+    z = np.abs(np.asarray(res.raw, dtype=float)[:, 0])
+    z = np.sort(z[np.isfinite(z)])[::-1]
+    n = int(z.size)
+    if n < k_min:
+        return {"p": 1.0, "k": 0, "n": n, "z": []}
+    ks = np.arange(int(k_min), min(int(k_max), n) + 1)
+    p_each = 2.0 * stats.t.sf(z[ks - 1], nu)
+    tails = stats.binom.sf(ks - 1, n, p_each)  # P(B ≥ k) = sf(k − 1)
+    a = int(np.argmin(tails))
+    k = int(ks[a])
+    return {"p": float(min(1.0, ks.size * tails[a])), "k": k, "n": n, "z": [float(x) for x in z[:k]]}
 
 
 def _sensitivity_step(c: Candidate) -> float | None:
