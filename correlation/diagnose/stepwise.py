@@ -120,15 +120,19 @@ class SelectionSettings:
         24.7; 5.07, 6.48, 5.71, 7.65); the gain's 0.05 is kept from issue 7's calibration, above the
         0.017 these cases leave (1.2 × would be 0.020).
     few_modes_alpha, few_modes_k
-        The few-mode test (:func:`frequency_tail`): the final model — the nominal when nothing
-        was selected — leaves a gap unexplained where the frequency residuals of its ``k``
-        (2 … ``few_modes_k``) worst paired modes are together less probable than
+        The few-mode test (:func:`frequency_tail`): where nothing was selected, the nominal
+        leaves a gap unexplained when the frequency residuals of its ``k`` (2 …
+        ``few_modes_k``) worst paired modes are together less probable than
         ``few_modes_alpha`` under the noise model's own Student-t (ν), the multiplicity of the
         modes and of the ``k`` tried taken into account: a gap carried by a few modes, which the
-        means above average away (an extra body whose own modes are unseen; half of a part
-        changed, read as the whole part). Calibrated on the noise model, not on campaigns: a
-        correct model is called unexplained by it with probability at most ``few_modes_alpha``
-        where the noise model holds.
+        means above average away (an extra body whose own modes are unseen). Calibrated on the
+        noise model, whose floors are calibrated on null campaigns: on the 24 null campaigns of
+        calibration seeds 11, 13 and 21 it adds no false alarm. Not applied to a model with
+        selected effects (its tail is reported in ``fit_check``): there the noise model does
+        not hold — on calibration seed 21, two correct final models (case 9, the truth's
+        spires exactly; case 6, both truths within 1.3 %) leave 6.1, 3.5, 3.2, 2.8, 2.7 σ and
+        16.3, 9.4, 9.0 σ (P 0.0059 and 1.5e-6): effects that move modes move them into the
+        identification's biases (new close pairs), which null campaigns do not sample.
     margin
         Log-evidence margin within which an alternative may be indistinguishable.
     distinct
@@ -721,7 +725,8 @@ def goodness_of_fit(obs: Observations, fit: Fit, settings: SelectionSettings) ->
         if g["log_gain"] is not None and abs(g["log_gain"]) > settings.unexplained_gain:
             failed.append(f"sensor {g['sensor']} sees the modes scaled by {g['gain']:.3f} (|log| > {settings.unexplained_gain:g}): a calibration error?")
     tail = frequency_tail(fit.residuals, obs.noise.nu, k_max=settings.few_modes_k)
-    if tail["p"] < settings.few_modes_alpha:
+    # the nominal only: a fitted model's frequency residuals are not the noise model's (below)
+    if not fit.effects and tail["p"] < settings.few_modes_alpha:
         failed.append(f"the frequencies of {tail['k']} of the {tail['n']} paired modes are off by " + ", ".join(f"{z:.1f}" for z in tail["z"])
                       + f" standard deviations: together less probable than {settings.few_modes_alpha:g} under the noise model (P = {tail['p']:.2g}), "
                       "a gap carried by a few modes")

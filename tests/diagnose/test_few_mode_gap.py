@@ -79,12 +79,13 @@ def test_a_gap_on_a_few_modes_is_not_no_significant_gap(lab):
     assert "a gap carried by a few modes" in " ".join(d.unexplained["why"])
 
 
-def test_an_in_library_reading_that_leaves_a_few_modes_off_is_not_explained(lab):
+def test_an_in_library_reading_that_leaves_a_few_modes_off_reports_its_tail(lab):
     # 0.2 kg on the same stalk, the library the top beam's stiffness and mass: its mass enters
     # (× 1.0397: the structure's extra mass read as the beam's) and leaves 11.0 and 8.7 σ on the
     # suspension's two modes and 3.8, 3.7, 3.5 on three more (P 3.4e-4 at k = 5), the means
-    # within their thresholds: before the few-mode test it
-    # was "explained", the beam's mass the explanation; now the nearest effect, "unexplained"
+    # within their thresholds. The few-mode test is the nominal's only: correct fitted models
+    # leave such tails too (calibration seed 21, cases 6 and 9: P 1.5e-6 and 0.0059), so that it
+    # stays "explained", the tail reported — a known limit (docs/diagnosis.md)
     d = _unseen_body(lab, 0.2, ["stiffness:top_beam", "mass:top_beam"])
     (c, v), = d.selection.final.effects
     assert c.name == "mass:top_beam" and v == pytest.approx(1.0397, abs=1e-3), (c.name, v)
@@ -92,4 +93,4 @@ def test_an_in_library_reading_that_leaves_a_few_modes_off_is_not_explained(lab)
     assert d.selection.misfit_final < d.selection.settings.unexplained_misfit
     tail = check["frequency_tail"]
     assert tail["k"] == 5 and [round(z, 1) for z in tail["z"]] == [11.0, 8.7, 3.8, 3.7, 3.5] and tail["p"] == pytest.approx(3.384e-4, rel=0.01), tail
-    assert d.verdict == "unexplained" and len(check["failed"]) == 1 and "a gap carried by a few modes" in check["failed"][0], check["failed"]
+    assert d.verdict == "explained" and check["failed"] == [], check["failed"]

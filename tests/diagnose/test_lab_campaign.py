@@ -118,10 +118,11 @@ def test_lab_campaign_reports_the_shrinkage(lab_diagnosis):
     # measured: |Δf| 8.24 % → 0.14 % (98 %), 1 − MACX 0.211 → 0.006, |Δζ| 24 % → 1.2 %
     assert gap["shrinkage"]["mean_abs_df_pct"] > 0.9 and gap["shrinkage"]["mean_abs_dzeta_pct"] > 0.8
     # one verdict, measured: "unexplained" by the frequencies only (the left upper module's
-    # 0.55 % the six effects leave); the remaining misfit is reported, not hidden — by the mean
-    # and, since the few-mode test (2026-12-22e), by the worst modes' frequencies too: 10.6, 7.5,
-    # 5.9, 5.2 and 4.3 σ on 5 of the 14 paired modes (P 2.8e-6)
+    # 0.55 % the six effects leave); the remaining misfit is reported, not hidden. The few-mode
+    # test's tail is reported beside it (10.6, 7.5, 5.9, 5.2 and 4.3 σ on 5 of the 14 paired
+    # modes, P 2.8e-6) but is no reason of a model with selected effects (stepwise.SelectionSettings)
     assert lab_diagnosis["verdict"] == "unexplained"
-    why = lab_diagnosis["unexplained"]["why"]
-    assert len(why) == 2 and why[0].split(" misfit")[0] == "frequency", why
-    assert why[1].startswith("the frequencies of 5 of the 14 paired modes are off by 10.6, 7.5, 5.9, 5.2, 4.3 standard deviations") and "P = 2.8e-06" in why[1], why
+    assert [w.split(" misfit")[0] for w in lab_diagnosis["unexplained"]["why"]] == ["frequency"]
+    tail = lab_diagnosis["evidence"]["fit_check"]["frequency_tail"]
+    assert tail["k"] == 5 and tail["n"] == 14 and [round(z, 1) for z in tail["z"]] == [10.6, 7.5, 5.9, 5.2, 4.3], tail
+    assert tail["p"] == pytest.approx(2.8e-6, rel=0.05), tail
