@@ -433,9 +433,14 @@ def pairing_only(current: Fit, trial: Fit) -> bool:
         return False
     before, after = set(current.residuals.pairs), set(trial.residuals.pairs)
     fitted = set(trial.residuals.modes)
-    if not ((after - before) & fitted):
-        return False
+    new = (after - before) & fitted
     common = (before & after) & fitted
+    # the artifact is one mixed mode (a pair's) against the many both models pair; a change that
+    # brings more modes into the pairing's window than stay paired is a gap the current model
+    # leaves too wide to pair (all springs × 1.52 moves every mode 23 %, past the 15 % window:
+    # the nominal pairs none, and with no common mode "the others fit no better" held vacuously)
+    if not new or len(new) >= len(common):
+        return False
     return _common_chi2(trial, common) >= _common_chi2(current, common)
 
 
