@@ -546,12 +546,17 @@ class Diagnosis:
         explained = self.verdict == "explained"
         removed = {name: cost for name, cost, _ in sel.removed}
         merged_into = {n: m for m in sel.merged for n, _ in m.members}
+        split_into = {x.group: x for x in sel.split}
         for s_i, step in enumerate(sel.steps):
             if not step.accepted:
                 break
             fit = step.chosen
             name = fit.names[-1]
-            if name in merged_into:
+            if name in split_into:
+                x = split_into[name]
+                row = _effect_row(fit, len(fit.effects) - 1, step.gain, step.base, s_i + 1, False,
+                                  f"split into {', '.join(n for n, _ in x.members)} (splitting gains {x.gain:.1f}, it needs {x.needed:.1f})")
+            elif name in merged_into:
                 m = merged_into[name]
                 row = _effect_row(fit, len(fit.effects) - 1, step.gain, step.base, s_i + 1, False,
                                   f"merged into {m.group} (the members fitted apart: splitting gains {m.split_gain:.1f}, it needs {m.needed:.1f})")
@@ -579,6 +584,16 @@ class Diagnosis:
                        split_gain=float(m.split_gain), split_needed=float(m.needed), merge_distance=float(m.distance),
                        indistinguishable_from=_member_alternatives(sel, m))
             rows.append(row)
+        for x in sel.split:
+            # the members in their group's place (a member split further is its own members')
+            for n, _ in x.members:
+                if n not in final_names:
+                    continue
+                k = final_names.index(n)
+                role = "selected" if explained else "nearest (the gap stays unexplained)"
+                row = _effect_row(sel.final, k, x.gain, sel.null, x.step, explained, role)
+                row.update(identifiable=n not in joint, split_from=x.group, split_gain=float(x.gain), split_needed=float(x.needed))
+                rows.append(row)
         rows.sort(key=lambda r: (not r["role"].startswith(("selected", "nearest")), r["step"]))
         if sel.steps:
             first = sel.steps[0]
@@ -623,6 +638,8 @@ class Diagnosis:
                          "removed": [{"name": n, "cost": c, "needed": t} for n, c, t in sel.removed],
                          "merged": [{"group": m.group, "members": [{"name": n, "value": v} for n, v in m.members], "split_gain": m.split_gain,
                                      "needed": m.needed, "gain": m.gain} for m in sel.merged],
+                         "split": [{"group": x.group, "members": [{"name": n, "value": v} for n, v in x.members], "gain": x.gain,
+                                    "needed": x.needed} for x in sel.split],
                          "failed_fits": [{"name": n, "error": e} for n, e in sel.failures]},
             "identification": _jsonable(dict(self.identification)),
             "timings_s": dict(self.timings),

@@ -31,7 +31,11 @@ is fitted in their place, one parameter for n, with the same priors, and the mem
 if the posterior odds say so: splitting must gain ``Σ needed[member] − needed[group]`` of log
 evidence (about one entry for two members, about nothing for one — the better of the two).
 Seed 21's case 40 as drawn at commit a9ed609 (both hips' joints at 5542 N·m/rad, the group not
-screened in) was one hip at 2719; it is now the group at 5458.
+screened in) was one hip at 2719; it is now the group at 5458. The other way
+(:func:`split_groups`): a selected group is fitted with its members in its place (one alone, or
+two apart), and they replace it where the odds and the test say they differ — a group that
+entered first cannot otherwise be split, its members sharing its parts (one ankle's joint at
+646 N·m/rad read as both ankles' at 1260).
 
 **Stepwise selection.** Starting from the null model, every remaining candidate is added in turn
 and fitted together with the effects already chosen (and α, β) — at the first step those a
@@ -70,7 +74,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, replace
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Collection, Mapping, Sequence
 
 import numpy as np
 
@@ -86,7 +90,7 @@ from .observations import Observations
 from .residuals import Residuals, pair_prediction, residuals, span_fits
 
 __all__ = ["SelectionSettings", "Step", "Selection", "select_effects", "prediction_distance", "score_test", "profile_gain", "goodness_of_fit",
-           "sensitivity_vectors", "sensitivity_aliases", "prior_log_odds", "backward_check", "Merge", "merge_members",
+           "sensitivity_vectors", "sensitivity_aliases", "prior_log_odds", "backward_check", "Merge", "merge_members", "Split", "split_groups",
            "screened_pool", "pairing_only", "NUMERICAL_FAILURES", "frequency_tail"]
 
 #: The failures of a candidate's fit that leave the candidate out (said in the notes): numerical
@@ -154,7 +158,8 @@ class SelectionSettings:
         Run the backward check (see the module notes).
     merge
         Report selected members of a group as the group unless the evidence says they differ
-        (:func:`merge_members`).
+        (:func:`merge_members`), and a selected group as its members where it says they do
+        (:func:`split_groups`).
     """
 
     odds: float = 20.0
@@ -232,6 +237,19 @@ class Merge:
 
 
 @dataclass(frozen=True, eq=False)
+class Split:
+    """A selected group replaced by its members (:func:`split_groups`): ``members`` with their
+    values, the log evidence the split gained (``gain``) and what it needed (``needed``), the
+    step the group entered."""
+
+    group: str
+    members: tuple[tuple[str, float], ...]
+    gain: float
+    needed: float
+    step: int
+
+
+@dataclass(frozen=True, eq=False)
 class Selection:
     """The outcome of :func:`select_effects`.
 
@@ -257,6 +275,8 @@ class Selection:
         Candidates whose fit failed numerically, ``(name, error text)``.
     merged
         Members reported as their group (:func:`merge_members`).
+    split
+        Groups replaced by their members (:func:`split_groups`).
     """
 
     null: Fit
@@ -273,6 +293,7 @@ class Selection:
     failures: tuple[tuple[str, str], ...] = ()
     needed: Mapping[str, float] = field(default_factory=dict)
     merged: tuple[Merge, ...] = ()
+    split: tuple[Split, ...] = ()
 
     @property
     def selected(self) -> tuple[tuple[Candidate, float], ...]:
@@ -495,6 +516,20 @@ def _merge_options(model: Any, fit: Fit, candidates: Sequence[Candidate]) -> lis
     return out
 
 
+def _enriched_fit(engine: Engine, obs: Observations, cands: Sequence[Candidate], start: Sequence[float], fit: Fit, modes: Sequence[int] | None, *,
+                  search: Sequence[int] = (), schedule: Sequence[float] = (4.0, 1.0)) -> Fit:
+    """``cands`` fitted from ``start`` (α, β from ``fit``), then re-fitted in a Ritz space enriched
+    until it agrees with the sparse solution: the steps' best trials' accuracy, for a model made
+    after the steps (a group in its members' place, or members in their group's)."""
+    with serial_blas():
+        out = fit_effects(engine, obs, cands, start=start, alpha=fit.alpha, beta=fit.beta, modes=modes, search=search, schedule=schedule)
+        for _ in range(2):
+            if engine.enrich(list(out.effects)) <= RITZ_TOLERANCE:
+                break
+            out = fit_effects(engine, obs, cands, start=[v for _, v in out.effects], alpha=out.alpha, beta=out.beta, modes=modes, schedule=(4.0, 1.0))
+    return out
+
+
 def merge_members(engine: Engine, obs: Observations, fit: Fit, candidates: Sequence[Candidate], needed: Mapping[str, float], *,
                   modes: Sequence[int] | None = None, steps: Mapping[str, int] | None = None,
                   progress: Callable[[str], None] | None = None) -> tuple[Fit, tuple[Merge, ...]]:
@@ -529,14 +564,7 @@ def merge_members(engine: Engine, obs: Observations, fit: Fit, candidates: Seque
             vals = [v for _, v in rest]
             vals.insert(pos, start)
             try:
-                with serial_blas():
-                    merged = fit_effects(engine, obs, cands, start=vals, alpha=fit.alpha, beta=fit.beta, modes=modes,
-                                         search=[pos] if g.scale == "grid" else [], schedule=(4.0, 1.0))
-                    for _ in range(2):  # the same Ritz accuracy as the steps' best trials
-                        if engine.enrich(list(merged.effects)) <= RITZ_TOLERANCE:
-                            break
-                        merged = fit_effects(engine, obs, cands, start=[v for _, v in merged.effects], alpha=merged.alpha, beta=merged.beta,
-                                             modes=modes, schedule=(4.0, 1.0))
+                merged = _enriched_fit(engine, obs, cands, vals, fit, modes, search=[pos] if g.scale == "grid" else [])
             except NUMERICAL_FAILURES:
                 continue
             if merged.at_bound[pos]:
@@ -556,6 +584,79 @@ def merge_members(engine: Engine, obs: Observations, fit: Fit, candidates: Seque
         say(f"{g.name} in place of {', '.join(n for n, _ in members)} (splitting gains {split:.1f} of log evidence, it needs {need:.1f})")
         fit = merged
     return fit, tuple(merges)
+
+
+def _split_options(model: Any, fit: Fit, candidates: Sequence[Candidate], exclude: Collection[str] = ()) -> list[tuple[int, list[Candidate]]]:
+    """The finer candidates that could stand for a selected group: ``(index, members)`` — each
+    of the group's largest proper parts of its type at a finer level alone (one ankle's joint
+    for both ankles'), and each disjoint pair of them that is all of it (both ankles' joints
+    fitted apart); each compatible with the other selected effects; not the groups in
+    ``exclude``."""
+    chosen = set(fit.names)
+    rank = {lv: k for k, lv in enumerate(LEVELS)}
+    out = []
+    for k, g in enumerate(fit.candidates):
+        if g.type not in MERGEABLE_TYPES or g.name in exclude:
+            continue
+        whole = acts_on(model, g)
+        rest = [c for j, c in enumerate(fit.candidates) if j != k]
+        finer = [(c, acts_on(model, c)) for c in candidates
+                 if c.type == g.type and c.name not in chosen and not c.companions and _compatible(c, rest)]
+        finer = [(c, p) for c, p in finer if p and p < whole and rank[c.level] > rank[g.level]]
+        top = [(c, p) for c, p in finer if not any(p < q for _, q in finer)]
+        out += [(k, [c]) for c, _ in top]
+        out += [(k, [a, b]) for i, (a, pa) in enumerate(top) for b, pb in top[i + 1:] if not pa & pb and pa | pb == whole]
+    return out
+
+
+def split_groups(engine: Engine, obs: Observations, fit: Fit, candidates: Sequence[Candidate], needed: Mapping[str, float], *,
+                 modes: Sequence[int] | None = None, steps: Mapping[str, int] | None = None, exclude: Collection[str] = (),
+                 distinct: float = 1.0, progress: Callable[[str], None] | None = None) -> tuple[Fit, tuple[Split, ...]]:
+    """Coarse to fine, the other way: each selected group of a mergeable type is fitted with its
+    members in its place (one member alone, or two that are all of it fitted apart,
+    :func:`_split_options`), and the members replace it where the evidence says they differ —
+    the split gains at least ``Σ needed[member] − needed[group]``, the posterior odds of
+    :func:`merge_members` read the other way, and the test can tell the two models apart (their
+    predictions ``distinct`` or more apart, :func:`prediction_distance`: of look-alikes the
+    coarser is reported). Once a group has entered, its members share its
+    parts and cannot enter beside it (one joint twice): one ankle's joint at 646 N·m/rad with
+    the other rigid, read first as both ankles' at about twice that, stayed the group, which no
+    forward step could split. Repeats while a split is preferred (a member may itself be a
+    group; not the groups in ``exclude``: those :func:`merge_members` just preferred to their
+    members); returns the final fit and the splits."""
+    say = progress or (lambda msg: None)
+    steps = steps or {}
+    model = engine.nominal
+    splits: list[Split] = []
+    while True:
+        best: tuple[float, Fit, int, list[Candidate], float, float] | None = None
+        for k, members in _split_options(model, fit, candidates, exclude):
+            g, value = fit.effects[k]
+            cands = list(fit.candidates[:k]) + members + list(fit.candidates[k + 1:])
+            vals = [v for _, v in fit.effects[:k]] + [value] * len(members) + [v for _, v in fit.effects[k + 1:]]
+            pos = list(range(k, k + len(members)))
+            try:
+                # one member alone is searched over its range (one ankle for both is about half
+                # the stiffness); two apart start at the group's value
+                one = len(members) == 1
+                split = _enriched_fit(engine, obs, cands, vals, fit, modes, search=pos if one else [], schedule=SCHEDULE if one else (4.0, 1.0))
+            except NUMERICAL_FAILURES:
+                continue
+            if any(split.at_bound[j] for j in pos):
+                continue
+            gain = split.log_evidence - fit.log_evidence
+            need = float(sum(needed[c.name] for c in members) - needed[g.name])
+            if gain >= need and (best is None or gain - need > best[0] - best[4]) and prediction_distance(fit, split) >= distinct:
+                best = (gain, split, k, members, need, value)
+        if best is None:
+            break
+        gain, split, k, members, need, value = best
+        g = fit.candidates[k]
+        values = tuple((c.name, float(v)) for c, v in split.effects if c.name in {m.name for m in members})
+        splits.append(Split(g.name, values, float(gain), need, steps.get(g.name, 0)))
+        say(f"{', '.join(c.name for c in members)} in place of {g.name} (splitting gains {gain:.1f} of log evidence, it needs {need:.1f})")
+        fit = split
+    return fit, tuple(splits)
 
 
 def screened_pool(order: Sequence[str], pool: Sequence[Candidate], n: int, per_level: int) -> list[Candidate]:
@@ -696,9 +797,12 @@ def select_effects(
         current, removed = backward_check(engine, obs, current, needed, modes=modes, progress=say)
         chosen = list(current.candidates)
     merged: tuple[Merge, ...] = ()
+    split: tuple[Split, ...] = ()
     if settings.merge:
         entered = {st.chosen.names[-1]: k + 1 for k, st in enumerate(steps) if st.accepted}
         current, merged = merge_members(engine, obs, current, candidates, needed, modes=modes, steps=entered, progress=say)
+        current, split = split_groups(engine, obs, current, candidates, needed, modes=modes, steps=entered, exclude={m.group for m in merged},
+                                      distinct=settings.distinct, progress=say)
         chosen = list(current.candidates)
     m_null, m_final = _misfit(null), _misfit(current)
     gof = goodness_of_fit(obs, current, settings)
@@ -710,7 +814,7 @@ def select_effects(
         verdict = "no significant gap"
     threshold = max(needed.values()) if needed else math.log(settings.odds)
     return Selection(null, tuple(steps), current, verdict, threshold, m_null, m_final, settings, time.perf_counter() - t0, gof, tuple(removed), tuple(failures),
-                     needed, merged)
+                     needed, merged, split)
 
 
 def goodness_of_fit(obs: Observations, fit: Fit, settings: SelectionSettings) -> dict[str, Any]:

@@ -135,3 +135,37 @@ def test_a_group_in_one_members_place_lists_the_member_as_its_look_alike_when_th
     assert alt["name"] == "stiffness:springs" and alt["distance_sigma"] == pytest.approx(0.281 ** 0.5, abs=0.005)
     # a distance above distinct lists nothing
     assert _member_alternatives(sel, type(m)(**{**m.__dict__, "distance": 1.5})) == []
+
+
+@pytest.fixture
+def screen_without_the_member(monkeypatch):
+    """A first-step screen that ranks the right ankle's joint last (as the screen can rank a
+    point's candidate below the first 24 and its level's best 3), so that the group of both
+    ankles enters first and the member, sharing its joint, cannot enter beside it."""
+    real = stepwise._screened
+
+    def screened(engine, obs, current, pool, modes):
+        order = real(engine, obs, current, pool, modes)
+        return [n for n in order if n != "joint:ankle_right"] + [n for n in order if n == "joint:ankle_right"]
+
+    monkeypatch.setattr(stepwise, "_screened", screened)
+    return SelectionSettings(first_screen=len(JOINTS) - 2, per_level=0)
+
+
+def test_a_group_that_entered_first_is_split_into_the_member_that_differs(lab, screen_without_the_member):
+    # the right ankle's joint at 646 N·m/rad, the left rigid (seed 81's miss, constructed): both
+    # ankles' joint enters first, at about twice the stiffness; splitting it into the right ankle
+    # alone is what the data say
+    d = _diagnose(lab, JOINTS, [("joint:ankle_right", 646.0)], settings=screen_without_the_member)
+    steps = [st.chosen.names[-1] for st in d.selection.steps if st.accepted]
+    assert steps[0] == "joint:ankles", steps
+    assert d.verdict == "explained", (d.verdict, d.unexplained)
+    (c, v), = d.selected
+    assert c.name == "joint:ankle_right" and c.level == "point" and abs(v - 646.0) < 1e-3 * 646.0, (c.name, v)
+    (x,) = d.selection.split
+    assert x.group == "joint:ankles" and x.gain > x.needed, x
+    out = d.to_dict()
+    (row,) = [e for e in out["effects"] if e["selected"]]
+    assert row["name"] == "joint:ankle_right" and row["split_from"] == "joint:ankles"
+    assert [e["role"] for e in out["effects"] if e["name"] == "joint:ankles"][0].startswith("split into joint:ankle_right")
+    assert out["evidence"]["split"][0]["group"] == "joint:ankles"
