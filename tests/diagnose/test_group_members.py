@@ -25,19 +25,25 @@ def _diagnose(lab, names, effects, **kw):
     return diagnose(synthetic_test(lab, effects), lab.nominal, sensors=lab.sensors, candidates=cands, cache=lab.engine._cache, held_out=False, **kw)
 
 
+def _screen_last(monkeypatch, name):
+    """A first-step screen that ranks candidate ``name`` last, and settings that fit all but the
+    last two of :data:`JOINTS` at the first step."""
+    real = stepwise._screened
+
+    def screened(engine, obs, current, pool, modes):
+        order = real(engine, obs, current, pool, modes)
+        return [n for n in order if n != name] + [n for n in order if n == name]
+
+    monkeypatch.setattr(stepwise, "_screened", screened)
+    return SelectionSettings(first_screen=len(JOINTS) - 2, per_level=0)
+
+
 @pytest.fixture
 def screen_without_the_group(monkeypatch):
     """A first-step screen that ranks the group ``joint:ankles`` last (as a coarse grid can, when
     its points rotate a close pair of modes off their pairing), so that the forward steps take
     the two ankles one after the other and the group, sharing their joints, cannot enter."""
-    real = stepwise._screened
-
-    def screened(engine, obs, current, pool, modes):
-        order = real(engine, obs, current, pool, modes)
-        return [n for n in order if n != "joint:ankles"] + [n for n in order if n == "joint:ankles"]
-
-    monkeypatch.setattr(stepwise, "_screened", screened)
-    return SelectionSettings(first_screen=len(JOINTS) - 2, per_level=0)
+    return _screen_last(monkeypatch, "joint:ankles")
 
 
 def test_members_that_do_not_differ_are_reported_as_their_group(lab, screen_without_the_group):
@@ -142,14 +148,7 @@ def screen_without_the_member(monkeypatch):
     """A first-step screen that ranks the right ankle's joint last (as the screen can rank a
     point's candidate below the first 24 and its level's best 3), so that the group of both
     ankles enters first and the member, sharing its joint, cannot enter beside it."""
-    real = stepwise._screened
-
-    def screened(engine, obs, current, pool, modes):
-        order = real(engine, obs, current, pool, modes)
-        return [n for n in order if n != "joint:ankle_right"] + [n for n in order if n == "joint:ankle_right"]
-
-    monkeypatch.setattr(stepwise, "_screened", screened)
-    return SelectionSettings(first_screen=len(JOINTS) - 2, per_level=0)
+    return _screen_last(monkeypatch, "joint:ankle_right")
 
 
 def test_a_group_that_entered_first_is_split_into_the_member_that_differs(lab, screen_without_the_member):
