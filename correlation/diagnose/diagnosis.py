@@ -49,7 +49,7 @@ from .identifiable import describe_combination, joint_identifiability
 from .library import Candidate, candidate_library
 from .localize import Localization, frf_errors, localize, mode_table
 from .observations import NoiseModel, Observations, observations_from_model
-from .residuals import mode_clusters, pair_prediction, residuals
+from .residuals import MIXTURE_MAC, mode_clusters, pair_prediction, residuals
 from .stepwise import Selection, SelectionSettings, select_effects, sensitivity_aliases, sensitivity_vectors
 from .subsystem import fit_resonator, resonator_candidate
 
@@ -83,10 +83,9 @@ def overlap_counts(obs: Any, pred: Any, pairs: Mapping[int, int]) -> np.ndarray:
     return out
 
 
-#: A lone test mode whose shape lies this much (squared projection) in the span of the model's
+#: A lone test mode whose shape lies MIXTURE_MAC (squared projection) in the span of the model's
 #: modes near it is a mixture of close model modes (an identification artefact), not a subsystem;
 #: and a subsystem's mode must be this much the model's response to a force at one test DOF.
-MIXTURE_MAC = 0.8
 #: ... and one whose shape lies less than this many standard deviations from that span is no
 #: evidence of a subsystem (3σ), the standard deviation being the identified shape's combined in
 #: quadrature with the model's own shape error in that cluster (:func:`cluster_shape_error`).

@@ -35,7 +35,8 @@ from ema.mac import correlation_matrix
 from .observations import Observations
 from .reduced import PoleSet
 
-__all__ = ["Prediction", "Residuals", "pair_prediction", "residuals", "mode_clusters", "cluster_of", "paired_fit", "paired_into", "span_fits", "CLUSTER_SIGMA"]
+__all__ = ["Prediction", "Residuals", "pair_prediction", "residuals", "mode_clusters", "cluster_of", "paired_fit", "paired_into", "span_fits", "CLUSTER_SIGMA",
+           "MIXTURE_MAC"]
 
 #: Adjacent model modes closer than this many standard deviations of the difference of the test's
 #: frequencies nearest to them are one cluster (the identification does not separate them).
@@ -43,6 +44,9 @@ CLUSTER_SIGMA = 3.0
 #: ... counting only model modes within this relative distance of a test mode (the diagnosis'
 #: pairing window, :func:`pair_prediction`'s ``max_df``): the test says nothing of the others.
 CLUSTER_REACH = 0.15
+#: A test mode whose shape lies this much (squared projection) in the span of close model modes
+#: is a mixture of them (an identification artefact), not a mode of its own.
+MIXTURE_MAC = 0.8
 
 
 @dataclass(frozen=True, eq=False)
@@ -263,6 +267,54 @@ def _cluster_assignment(obs: Observations, pred: Prediction, pairs: dict[int, in
     return out
 
 
+def _mixed_pairs(obs: Observations, pred: Prediction, pairs: Mapping[int, int], clusters: tuple[tuple[int, ...], ...],
+                 idx: Sequence[int]) -> tuple[tuple[int, ...], ...]:
+    """``clusters`` with the adjacent model modes a test mode left unpaired is a mixture of
+    (its shape :data:`MIXTURE_MAC` or more in their span; the two modes nearest it in frequency,
+    within the pairing's reach): a pair the identification separates in frequency (3 σ or more
+    apart) but not in shape. Two modes 0.095 Hz apart at 28.2 Hz, ζ 6 % (a half-power band of
+    3.5 Hz), identified 0.078 Hz apart as two mixtures (MAC 0.64 and 0.32 with the pair's modes):
+    paired one by one, one test mode could pair with neither — charged as unpaired, 4 × 62 of
+    χ², more than the whole gain of the effect that moved the pair apart (a sensor 90 g heavier
+    on the top beam, fitted alone at its truth 23 below the nominal's evidence). Not where more
+    test modes are nearest the pair than it has modes: one of them is a mode the model lacks (a
+    resonator tuned into the pair, :func:`.diagnosis.crowded`)."""
+    f = pred.frequency
+    if f.size < 2:
+        return clusters
+    order = np.argsort(f, kind="stable")
+    nearest = np.argmin(np.abs(f[:, None] - obs.frequency[None, :]), axis=0)  # each test mode's
+    extra = []
+    for i in idx:
+        if i in pairs:
+            continue
+        k = int(np.searchsorted(f[order], obs.frequency[i]))
+        for a in (k - 1, k):  # the adjacent pairs of model modes around the test mode
+            if a < 0 or a + 1 >= f.size:
+                continue
+            pair = (int(order[a]), int(order[a + 1]))
+            if max(abs(f[j] - obs.frequency[i]) for j in pair) > CLUSTER_REACH * obs.frequency[i]:
+                continue
+            if np.isin(nearest, pair).sum() > len(pair):
+                continue  # more test modes than model modes there: one is a mode the model lacks
+            Q, _ = np.linalg.qr(pred.shapes[:, list(pair)])
+            u = obs.shapes[:, i]
+            if np.linalg.norm(Q.conj().T @ u) ** 2 / np.vdot(u, u).real >= MIXTURE_MAC:
+                extra.append(pair)
+                break
+    if not extra:
+        return clusters
+    # join the new pairs with the clusters (and each other) they share a mode with
+    groups = [set(c) for c in clusters] + [set(p) for p in extra]
+    merged: list[set[int]] = []
+    for g in groups:
+        for m in [m for m in merged if m & g]:
+            g |= m
+            merged.remove(m)
+        merged.append(g)
+    return tuple(sorted(tuple(sorted(g)) for g in merged))
+
+
 def residuals(obs: Observations, pred: Prediction, *, modes: Sequence[int] | None = None, pairs: Mapping[int, int] | None = None,
               clusters: Sequence[Sequence[int]] | None = None) -> Residuals:
     """The normalised residuals of ``pred`` against ``obs`` (all test modes, or ``modes``).
@@ -273,10 +325,15 @@ def residuals(obs: Observations, pred: Prediction, *, modes: Sequence[int] | Non
     idx = tuple(range(obs.n_modes)) if modes is None else tuple(int(m) for m in modes)
     n_model = pred.frequency.size
     # held clusters of a prediction that kept fewer modes in the band: those still there
-    clusters = mode_clusters(obs, pred) if clusters is None else tuple(tuple(int(j) for j in c) for c in clusters if max(c) < n_model)
+    made = clusters is None
+    clusters = mode_clusters(obs, pred) if made else tuple(tuple(int(j) for j in c) for c in clusters if max(c) < n_model)
     fits = span_fits(obs, pred, clusters)
     if pairs is None:
         pairs = _cluster_assignment(obs, pred, pair_prediction(obs, pred, clusters=clusters, fits=fits), clusters)
+        mixed = _mixed_pairs(obs, pred, pairs, clusters, idx) if made else clusters
+        if mixed != clusters:
+            clusters, fits = mixed, span_fits(obs, pred, mixed)
+            pairs = _cluster_assignment(obs, pred, pair_prediction(obs, pred, clusters=clusters, fits=fits), clusters)
     raw = np.full((len(idx), 4), np.nan)
     macs = np.full(len(idx), np.nan)
     rows = [a for a, i in enumerate(idx) if i in pairs]
