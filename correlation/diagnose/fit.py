@@ -101,6 +101,23 @@ class Fit:
     def n_parameters(self) -> int:
         return len(self.effects) + 2
 
+    def holds_null(self, k: int) -> bool:
+        """Whether effect ``k``'s 90 % interval holds its null value: the null itself (a scale's
+        1, a spring's model spires), or the prior's end on the null's side where the null lies
+        beyond the range (a joint's ∞: its stiff bound; a damper's or a lossy region's 0: the
+        lower bound) — the test cannot tell the effect from its absence."""
+        c = self.effects[k][0]
+        lo, hi = self.interval[k]
+        if c.scale == "grid":
+            return bool(lo <= c.null <= hi)
+        a, b = c.to_unit(lo), c.to_unit(hi)
+        edge = 1e-4 * (c.unit_bounds[1] - c.unit_bounds[0])  # the interval is clipped to the range
+        if c.null <= c.lower:
+            return bool(a <= c.unit_bounds[0] + edge)
+        if c.null >= c.upper:
+            return bool(b >= c.unit_bounds[1] - edge)
+        return bool(a <= c.to_unit(c.null) <= b)
+
 
 #: The continuation of a fit: every standard deviation × these factors in turn (the likelihood of
 #: precise frequencies is narrow; a wide one first finds the basin, then it is narrowed).

@@ -87,7 +87,7 @@ from .residuals import Residuals, pair_prediction, residuals, span_fits
 
 __all__ = ["SelectionSettings", "Step", "Selection", "select_effects", "prediction_distance", "score_test", "profile_gain", "goodness_of_fit",
            "sensitivity_vectors", "sensitivity_aliases", "prior_log_odds", "backward_check", "Merge", "merge_members",
-           "screened_pool", "pairing_only", "NUMERICAL_FAILURES", "frequency_tail"]
+           "screened_pool", "pairing_only", "clustering_gain", "NUMERICAL_FAILURES", "frequency_tail"]
 
 #: The failures of a candidate's fit that leave the candidate out (said in the notes): numerical
 #: trouble only — anything else is a bug and surfaces.
@@ -441,31 +441,76 @@ def pairing_only(current: Fit, trial: Fit) -> bool:
 
 def backward_check(engine: Engine, obs: Observations, fit: Fit, needed: Mapping[str, float], *, modes: Sequence[int] | None = None,
                    progress: Callable[[str], None] | None = None) -> tuple[Fit, tuple[tuple[str, float, float], ...]]:
-    """Take each effect of ``fit`` out in turn and re-fit the rest: the effect whose removal
-    costs the least evidence below what it needed to enter (``needed``: name → log-evidence
-    gain) is dropped, and the check repeats. Returns the final fit and the effects removed,
-    ``(name, evidence its removal cost, needed)``."""
+    """Take each effect of ``fit`` out in turn and re-fit the rest — a lone effect too: the
+    effect whose 90 % interval holds its null (:meth:`.Fit.holds_null`), else the one whose
+    removal costs the least evidence below what it needed to enter (``needed``: name →
+    log-evidence gain; the cost without what only the close-mode clusters changing buys,
+    :func:`clustering_gain`), is dropped, and the check repeats. Returns the final fit and the
+    effects removed, ``(name, evidence its removal cost, needed)``."""
     say = progress or (lambda msg: None)
     removed: list[tuple[str, float, float]] = []
-    while len([c for c, _ in fit.effects if c.name in needed]) >= 2:
+    while any(c.name in needed for c, _ in fit.effects):
         losses = []
         for k, (c, _) in enumerate(fit.effects):
             if c.name not in needed:  # a companion leaves with its candidate
                 continue
             rest = _without(engine, obs, fit, k, modes)
             if rest is not None:
-                losses.append((fit.log_evidence - rest.log_evidence - needed[c.name], k, rest))
+                cost = fit.log_evidence - rest.log_evidence - clustering_gain(obs, rest, fit)
+                losses.append((not fit.holds_null(k), cost - needed[c.name], k, rest))
         if not losses:
             break
-        margin, k, rest = min(losses, key=lambda t: t[0])
-        if margin >= 0:
+        off_null, margin, k, rest = min(losses, key=lambda t: t[:2])
+        if off_null and margin >= 0:
             break
         name = fit.effects[k][0].name
         removed.append((name, float(margin + needed[name]), float(needed[name])))
-        say(f"backward check: {name} taken out (its removal cost {margin + needed[name]:.1f}, it needed {needed[name]:.1f})")
+        why = "its 90 % interval holds its null" if not off_null else f"it needed {needed[name]:.1f}"
+        say(f"backward check: {name} taken out (its removal cost {margin + needed[name]:.1f}; {why})")
         fit = rest
     return fit, tuple(removed)
 
+
+def _joined(a: Sequence[Sequence[int]], b: Sequence[Sequence[int]]) -> tuple[tuple[int, ...], ...]:
+    """Two sets of close-mode clusters (model mode indices) joined: clusters that share a mode
+    become one."""
+    out: list[set[int]] = []
+    for c in list(a) + list(b):
+        g = {int(j) for j in c}
+        for h in [h for h in out if h & g]:
+            g |= h
+            out.remove(h)
+        out.append(g)
+    return tuple(sorted(tuple(sorted(g)) for g in out))
+
+
+def clustering_gain(obs: Observations, base: Fit, trial: Fit) -> float:
+    """The part of ``trial``'s log-likelihood gain over ``base`` that is only the close-mode
+    clusters changing (≥ 0): what comparing each model with the test under the clusters of
+    both joined buys the base, less what it buys the trial.
+
+    A cluster (:func:`.residuals.mode_clusters`) is a statement about the test — two model modes
+    closer than it separates are compared as one subspace — decided by a threshold on the
+    model's split: a pair just beyond it is charged each identified mixture's shape and
+    participation in full, and any change that moves the split under it (a leg's mass
+    × 0.9998, 1e-4 of a frequency) buys that charge back, a jump of the likelihood that no
+    parameter's curvature sees (the 90 % interval then holds the null). Built on seed 21's
+    null case 0 with noise seed 101: the model's modes 16/17 are clustered by every one of the
+    first step's four best trials (χ² 98.8 → 73–75), the best an added mass at a foot at
+    0.035 kg (gain 11.2 for 7.3 needed), two of the others with their 90 % interval at their
+    null. An effect that adds a mode of its own (a resonator: the mode indices shift) is not
+    judged so."""
+    ca, cb = base.residuals.clusters, trial.residuals.clusters
+    if set(ca) == set(cb) or base.prediction.frequency.size != trial.prediction.frequency.size:
+        return 0.0
+    if trial.effects and (trial.effects[-1][0].companions or trial.effects[-1][0].type == "resonator"):
+        return 0.0
+    joined = _joined(ca, cb)
+
+    def bought(f: Fit) -> float:
+        return max(0.0, f.chi2 - residuals(obs, f.prediction, modes=f.modes, clusters=joined).chi2)
+
+    return max(0.0, (bought(base) - bought(trial)) / 2.0)
 
 
 def _merge_options(model: Any, fit: Fit, candidates: Sequence[Candidate]) -> list[tuple[Candidate, list[int]]]:
@@ -641,6 +686,9 @@ def select_effects(
                 trials[k] = fit_effects(engine, obs, list(f.candidates), start=[v for _, v in f.effects], alpha=f.alpha, beta=f.beta, modes=modes,
                                         schedule=(4.0, 1.0))
             gains[k] = trials[k].log_evidence - current.log_evidence
+        # what only the close-mode clusters changing buys is no evidence of an effect (below)
+        clustered = np.array([clustering_gain(obs, current, f) for f in trials])
+        gains -= clustered
         odds = gains - np.array([needed[f.names[-1]] for f in trials])
         if step == 0:
             first_rank = [trials[k].names[-1] for k in np.argsort(-odds)]
@@ -659,7 +707,7 @@ def select_effects(
                 break
             if pairing_only(current, trials[k]):
                 artifacts.append(trials[k].names[-1])
-            elif _at_null(engine, obs, trials[k], len(trials[k].effects) - 1, settings, modes):
+            elif trials[k].holds_null(len(trials[k].effects) - 1) or _at_null(engine, obs, trials[k], len(trials[k].effects) - 1, settings, modes):
                 nulls.append(trials[k].names[-1])
             else:
                 best = k
@@ -668,7 +716,9 @@ def select_effects(
             best = order[-1]
         need = needed[trials[best].names[-1]]
         accepted = bool(odds[best] >= 0) and trials[best].names[-1] not in nulls + artifacts
-        reason = (f"log-evidence gain {gains[best]:.1f} {'≥' if odds[best] >= 0 else '<'} {need:.1f} needed" + (f" (at their null: {', '.join(nulls)})" if nulls else "")
+        reason = (f"log-evidence gain {gains[best]:.1f} {'≥' if odds[best] >= 0 else '<'} {need:.1f} needed"
+                  + (f" (besides {clustered[best]:.1f} from close modes newly compared as one, not counted)" if clustered[best] > 0 else "")
+                  + (f" (at their null: {', '.join(nulls)})" if nulls else "")
                   + (f" (gain only from a test mode newly paired, the others fitting no better: {', '.join(artifacts)})" if artifacts else ""))
         twins = []
         for k in order:
