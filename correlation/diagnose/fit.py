@@ -488,15 +488,24 @@ def linear_scale(fit: Fit) -> float:
 SCALE_TYPES = ("stiffness", "mass", "bands", "hammer_calibration", "sensor_gain")
 
 
-def profile_gain(engine: Engine, obs: Observations, current: Fit, cand: Candidate, *, points: int = 7, modes: Sequence[int] | None = None) -> float:
+def profile_base(engine: Engine, obs: Observations, current: Fit, *, modes: Sequence[int] | None = None) -> Residuals:
+    """``current``'s residuals as :func:`profile_gain` measures every candidate's gain from
+    (the standard deviations widened, α and β profiled once): the same for every candidate of
+    a screen, which makes it once."""
+    _, r0, _, _ = profiled(engine, obs.with_scale(SCHEDULE[0]), list(current.effects), current.alpha, current.beta, modes, iterations=1)
+    return r0
+
+
+def profile_gain(engine: Engine, obs: Observations, current: Fit, cand: Candidate, *, points: int = 7, modes: Sequence[int] | None = None,
+                 base: Residuals | None = None) -> float:
     """The misfit reduction adding ``cand`` to ``current`` buys on a coarse grid of its prior
     range (the other effects held, α and β profiled), with the standard deviations widened as at
     the start of a fit's continuation: a cheap, nonlinear screen (a first-order score test says
     nothing when the gap is several standard deviations wide, which precise frequencies make
-    the rule)."""
+    the rule). ``base``: :func:`profile_base` of ``current``, when already made."""
     wide = obs.with_scale(SCHEDULE[0])
     effects = list(current.effects)
-    _, r0, _, _ = profiled(engine, wide, effects, current.alpha, current.beta, modes, iterations=1)
+    r0 = profile_base(engine, obs, current, modes=modes) if base is None else base
     if cand.scale == "grid":
         values = list(cand.grid)
     else:

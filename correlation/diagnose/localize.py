@@ -38,8 +38,7 @@ from .engine import Engine
 from .fit import Fit, linear_scale
 from .library import Candidate
 from .observations import Observations
-from .residuals import cluster_of, paired_fit, paired_into
-from .residuals import residuals
+from .residuals import cluster_of, residuals
 
 __all__ = ["Localization", "localize", "mode_table", "frf_errors", "channel_gains", "DEFAULT_BANDS_HZ"]
 
@@ -85,14 +84,14 @@ def mode_table(obs: Observations, fit: Fit) -> list[dict]:
             members = cluster_of(res.clusters, j)
             u = obs.raw_shapes[:, i]
             l_t = obs.participation[:, i] if obs.participation is not None else None
-            # the participation from the model's residue of the cluster, shared out among every
-            # test mode paired into it
-            together = paired_into(res.pairs, members)
-            _, l_fit = paired_fit(obs, pred, together, members)
-            l_hat = None if l_fit is None else l_fit[:, together.index(i)]
-            # against the cluster's span where the model's modes there are closer than the test separates
-            V = pred.shapes[:, list(members)]
-            v = V @ np.linalg.lstsq(V, u, rcond=None)[0] if len(members) > 1 else pred.shapes[:, j]
+            # the participation the residuals charged (a cluster's from its residue, shared out
+            # among every test mode paired into it)
+            l_hat = None if res.participation is None else res.participation[:, a]
+            # against the cluster's span where the model's modes there are closer than the test
+            # separates: the projection on its orthonormal basis (residuals.span_fits)
+            b = res.fits.of(j) if res.fits is not None else -1
+            Q = res.fits.bases[b][0] if b >= 0 else None
+            v = Q @ (Q.conj().T @ u) if Q is not None else pred.shapes[:, j]
             row.update({
                 "model_frequency_hz": float(pred.frequency[j]),
                 "df_pct": float(100 * (pred.frequency[j] - obs.frequency[i]) / obs.frequency[i]),
@@ -119,16 +118,15 @@ def channel_gains(obs: Observations, fit: Fit, *, share: float = 0.2, min_modes:
     sensor is the same ratio in every mode, which no change of the structure produces."""
     if obs.participation is None:
         return []
-    pred, res = fit.prediction, fit.residuals
+    res = fit.residuals
+    if res.participation is None:
+        return []
     logs: list[list[float]] = [[] for _ in obs.references]
-    for i, j in res.pairs.items():
+    for a, i in enumerate(res.modes):
+        if i not in res.pairs:
+            continue
         l_t = obs.participation[:, i]
-        members = cluster_of(res.clusters, j)
-        together = paired_into(res.pairs, members)
-        l_fit = paired_fit(obs, pred, together, members)[1]
-        if l_fit is None:
-            return []
-        l_hat = l_fit[:, together.index(i)]
+        l_hat = res.participation[:, a]
         norm = float(np.linalg.norm(l_t))
         for k in range(l_t.size):
             if abs(l_t[k]) >= share * norm and abs(l_hat[k]) > 0:

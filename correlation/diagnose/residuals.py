@@ -66,7 +66,12 @@ class Residuals:
     damping, ``√(1 − MAC)``, participation; NaN for an unpaired mode); ``vector`` their robust
     pseudo-residuals (:meth:`NoiseModel.robust`), an unpaired test mode charged a constant;
     ``pairs`` maps test mode → model mode; ``clusters`` the model's close modes compared as one
-    subspace (:func:`mode_clusters`; ``mac`` is then a test shape's MAC with their span).
+    subspace (:func:`mode_clusters`; ``mac`` is then a test shape's MAC with their span);
+    ``fits`` every test mode against those clusters' spans (:func:`span_fits`, the bases the
+    residuals were measured on); ``participation`` the participation at the sensors the model
+    predicts for each test mode of ``modes`` (columns, NaN for an unpaired one; a clustered
+    mode's from its cluster's residue, :func:`_participation`), the one that ``r_l`` charges;
+    None without sensors.
     """
 
     vector: np.ndarray
@@ -75,6 +80,8 @@ class Residuals:
     mac: np.ndarray
     modes: tuple[int, ...]
     clusters: tuple[tuple[int, ...], ...] = ()
+    fits: SpanFits | None = None
+    participation: np.ndarray | None = None
 
     @property
     def chi2(self) -> float:
@@ -279,6 +286,8 @@ def residuals(obs: Observations, pred: Prediction, *, modes: Sequence[int] | Non
         pairs = _cluster_assignment(obs, pred, pair_prediction(obs, pred, clusters=clusters, fits=fits), clusters)
     raw = np.full((len(idx), 4), np.nan)
     macs = np.full(len(idx), np.nan)
+    sensed = obs.participation is not None and pred.outputs.shape[0] > 0
+    part = np.full((pred.outputs.shape[0], len(idx)), np.nan, dtype=complex) if sensed else None
     rows = [a for a, i in enumerate(idx) if i in pairs]
     if rows:
         ti = np.array([idx[a] for a in rows])
@@ -293,7 +302,7 @@ def residuals(obs: Observations, pred: Prediction, *, modes: Sequence[int] | Non
         r_f = (pred.frequency[mj] - obs.frequency[ti]) / obs.frequency_sigma[ti]
         r_z = (pred.damping[mj] - obs.damping[ti]) / obs.damping_sigma[ti]
         r_s = np.sqrt(np.maximum(1.0 - mac, 0.0)) / obs.shape_sigma[ti]
-        if obs.participation is not None and pred.outputs.shape[0] > 0:
+        if sensed:
             c_raw = np.sum(V.conj() * obs.raw_shapes[:, ti], axis=0) / vv
             L = obs.participation[:, ti]
             L_hat = pred.outputs[:, mj] / c_raw[None, :]
@@ -304,9 +313,10 @@ def residuals(obs: Observations, pred: Prediction, *, modes: Sequence[int] | Non
                 L_hat[:, at] = _participation(obs, pred, fits, int(b), tests)[:, [tests.index(int(i)) for i in ti[at]]]
             err = np.linalg.norm(L - L_hat, axis=0) / np.linalg.norm(L, axis=0)
             r_l = err / obs.participation_sigma[ti]
+            part[:, rows] = L_hat
         else:
             r_l = np.zeros(ti.size)
         raw[rows] = np.column_stack([r_f, r_z, r_s, r_l])
         macs[rows] = mac
     vec = obs.noise.robust(np.where(np.isnan(raw), obs.noise.unpaired, raw))
-    return Residuals(vec.ravel(), raw, dict(pairs), macs, idx, clusters)
+    return Residuals(vec.ravel(), raw, dict(pairs), macs, idx, clusters, fits, part)

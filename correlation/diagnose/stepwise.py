@@ -73,17 +73,18 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
+from scipy import stats
 
 from correlation.distributed import map_tasks
 from ema.threads import serial_blas
 
 from .engine import RITZ_TOLERANCE, Engine
 from .fit import SCALE_TYPES as _SCALES
-from .fit import SCHEDULE, Fit, fit_effects, profile_gain, profiled
+from .fit import SCHEDULE, Fit, fit_effects, profile_base, profile_gain, profiled
 from .library import LEVELS, MERGEABLE_TYPES, Candidate, acts_on
 from .localize import channel_gains
 from .observations import Observations
-from .residuals import Residuals, pair_prediction, residuals, span_fits
+from .residuals import Residuals, pair_prediction, residuals
 
 __all__ = ["SelectionSettings", "Step", "Selection", "select_effects", "prediction_distance", "score_test", "profile_gain", "goodness_of_fit",
            "sensitivity_vectors", "sensitivity_aliases", "prior_log_odds", "backward_check", "Merge", "merge_members",
@@ -314,16 +315,24 @@ def _small_steps(cand: Candidate) -> list[float]:
     return [cand.lower]
 
 
-def score_test(engine: Engine, obs: Observations, current: Fit, cand: Candidate, *, modes: Sequence[int] | None = None) -> float:
+def score_base(obs: Observations, current: Fit) -> Residuals:
+    """``current``'s residuals as :func:`score_test` measures every candidate's step from (the
+    standard deviations widened, its pairing held): the same for every candidate of a screen."""
+    return residuals(obs.with_scale(SCHEDULE[0]), current.prediction, modes=current.residuals.modes, pairs=current.residuals.pairs)
+
+
+def score_test(engine: Engine, obs: Observations, current: Fit, cand: Candidate, *, modes: Sequence[int] | None = None,
+               base: Residuals | None = None) -> float:
     """Rao's score statistic of adding ``cand`` to ``current``: ``(gᵀr)²/(gᵀg)`` with ``g`` the
     change of the residuals for a small step of the candidate from its null value (one-sided for
     effects that cannot be negative: a mass, a damper, a lossy region, a joint's compliance),
     with the standard deviations widened as at the start of a fit's continuation (×25; the
     robust likelihood is in its tails at a gap of several standard deviations, where first-order
     sensitivities say nothing: the statistic is right for small changes only). A sign or an
-    axis is a jump, not a step: its statistic is the misfit reduction itself."""
+    axis is a jump, not a step: its statistic is the misfit reduction itself. ``base``:
+    :func:`score_base` of ``current``, when already made."""
     wide = obs.with_scale(SCHEDULE[0])
-    r0 = residuals(wide, current.prediction, modes=current.residuals.modes, pairs=current.residuals.pairs)
+    r0 = score_base(obs, current) if base is None else base
     best = 0.0
     for value in _small_steps(cand):
         pred = engine.predict(list(current.effects) + [(cand, value)], current.alpha, current.beta)
@@ -572,7 +581,10 @@ def screened_pool(order: Sequence[str], pool: Sequence[Candidate], n: int, per_l
 def _screened(engine: Any, obs: Any, current: Any, pool: Sequence[Candidate], modes: Any) -> list[str]:
     """The pool's names, best first by the larger of a coarse profile's gain (large changes) and
     the score test (small ones) at the current model: the screen before full fits."""
-    scores = {c.name: max(profile_gain(engine, obs, current, c, modes=modes), score_test(engine, obs, current, c, modes=modes)) for c in pool}
+    # current's own residuals, the same for every candidate: made once
+    profile0, score0 = profile_base(engine, obs, current, modes=modes), score_base(obs, current)
+    scores = {c.name: max(profile_gain(engine, obs, current, c, modes=modes, base=profile0), score_test(engine, obs, current, c, modes=modes, base=score0))
+              for c in pool}
     return sorted(scores, key=lambda n: -scores[n])
 
 def select_effects(
@@ -757,8 +769,6 @@ def frequency_tail(res: Residuals, nu: float, *, k_min: int = 2, k_max: int = 5)
 
     Returns ``{"p", "k", "n", "z"}`` (``z`` the k largest ``|z|``; P 1 and k 0 with fewer than
     ``k_min`` paired modes)."""
-    from scipy import stats
-
     z = np.abs(np.asarray(res.raw, dtype=float)[:, 0])
     z = np.sort(z[np.isfinite(z)])[::-1]
     n = int(z.size)
@@ -802,8 +812,8 @@ def sensitivity_vectors(engine: Engine, obs: Observations, current: Fit, candida
     paired_obs = obs.select(ti)
     V0 = pred0.shapes[:, mj]
     V0 = V0 / np.linalg.norm(V0, axis=0)
-    # each clustered mode's span: the orthonormal basis residuals.span_fits makes of its cluster
-    fits = span_fits(obs, pred0, current.residuals.clusters)
+    # each clustered mode's span: the orthonormal basis residuals.span_fits made of its cluster
+    fits = current.residuals.fits
     spans = {a: fits.bases[b][0] for a, b in enumerate(fits.of(int(j)) for j in mj) if b >= 0}
     out: dict[str, np.ndarray] = {}
     for c in candidates:

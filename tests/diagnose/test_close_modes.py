@@ -238,3 +238,38 @@ def test_test_modes_parallel_within_the_span_share_its_residue(delta):
     else:
         A = np.linalg.lstsq(V, raw, rcond=None)[0]
         assert np.abs(L_hat - V[:2] @ np.linalg.inv(A).T).max() < 1e-12
+
+
+def test_residuals_carry_the_participation_they_charge():
+    # the participation r_l charges, per test mode — a cluster's shared out from its residue
+    # (paired_fit), a lone mode's ψ_s/c — is the one mode_table reports, and mode_table
+    # projects a clustered test shape on the cluster's orthonormal basis (span_fits'), the
+    # least-squares combination of its modes (measured 0 and 1e-16 apart)
+    from dataclasses import replace
+    from types import SimpleNamespace
+
+    from correlation.compare.mac import macx
+    from correlation.diagnose.localize import mode_table
+
+    Q = np.eye(3)
+    Q[:2, :2] = _rotation(40)
+    V = _basis()[:, :3]
+    obs = _observations([20.0, 20.05, 30.0], [0.02, 0.021, 0.02], Q)
+    obs = replace(obs, participation=obs.participation * np.array([1.0, 0.9, 1.1]))
+    pred = _prediction([20.0, 20.05, 30.0], [0.02, 0.021, 0.02], V)
+    res = residuals(obs, pred)
+    assert res.clusters == ((0, 1),) and res.pairs == {0: 0, 1: 1, 2: 2}
+    _, pair = paired_fit(obs, pred, [0, 1], [0, 1])
+    _, lone = paired_fit(obs, pred, [2], [2])
+    assert np.abs(res.participation - np.column_stack([pair, lone])).max() < 1e-14
+    err = np.linalg.norm(obs.participation - res.participation, axis=0) / np.linalg.norm(obs.participation, axis=0)
+    # the rotation's exact dual, scaled 1, 0.9 and 1.1 in the test: errors 0, 1/9, 1/11
+    assert err == pytest.approx([0.0, 1 / 9, 1 / 11], abs=1e-12)
+    assert res.raw[:, 3] == pytest.approx(err / obs.participation_sigma, rel=1e-12, abs=1e-12)
+    rows = mode_table(obs, SimpleNamespace(prediction=pred, residuals=res))
+    assert [r["participation_error_pct"] for r in rows] == pytest.approx(100 * err, abs=1e-10)
+    Vc = pred.shapes[:, :2]
+    for i in (0, 1):
+        u = obs.raw_shapes[:, i]
+        assert rows[i]["cluster"] == [1, 2]
+        assert rows[i]["one_minus_macx"] == pytest.approx(1.0 - macx(u, Vc @ np.linalg.lstsq(Vc, u, rcond=None)[0]), abs=1e-12)
