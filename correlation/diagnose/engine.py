@@ -16,7 +16,9 @@ DOF ``d``, :func:`.subsystem.resonator_candidate`) adds one DOF ``x`` to the Rit
 mass of the model is damped alike; the resonator's spring by its own damper ``c``), and the test
 DOFs and sensors see ``x`` not at all. An isotropic resonator (one mass on a spring as stiff every
 way) borders three DOFs, one per translation of its node.
-Its unit mass element at the DOF's node (zero in the nominal) gives its Ritz spaces the static
+Its unit mass at the DOF's node (zero in the nominal; a part each variant is given when an engine
+with the resonator uses it, named by the candidate and the node, so that the library's variants
+and spaces are shared whatever a diagnosis's resonators) gives its Ritz spaces the static
 response to a force there: the residual flexibility of the modes above the band at ``d``.
 
 The prepared model, its variants and spaces are cached in a dictionary shared between engines
@@ -97,17 +99,18 @@ def _sensor_masses(model: Any, sensors: Sequence[tuple[str, float]]) -> list[Any
     return [LumpedMass(model.point(p).node, float(m), region="sensors", name=f"sensor:{p}") for p, m in sensors if m > 0]
 
 
-def _prepared(nominal: Any, candidates: Sequence[Candidate], sensors: Sequence[tuple[str, float]], nodes: Mapping[str, int] | None = None) -> Any:
-    """The nominal model with the sensors' masses and every candidate's unit element (at zero);
-    a resonator's is a unit mass at its DOF's node (``nodes``: candidate name → FE node)."""
+def _prepared(nominal: Any, candidates: Sequence[Candidate], sensors: Sequence[tuple[str, float]]) -> Any:
+    """The nominal model with the sensors' masses and every candidate's unit element (at zero)
+    but a resonator's, whose unit mass each variant is given as a part of its own when an engine
+    uses it (:meth:`Engine.variant`, :meth:`.reduced.Variant.add_unit_mass`): a resonator sits
+    where a test locates it, and the variants and spaces of the library are shared whatever the
+    resonators of one diagnosis."""
     from correlation.fe.assembly import Damper, LumpedMass
 
     masses = _sensor_masses(nominal, sensors)
     dampers = []
     for c in candidates:
-        if c.type == "resonator":
-            masses.append(LumpedMass(int((nodes or {})[c.name]), 1.0, region=c.part, name=f"{c.part}"))
-        elif c.type in ("added_mass", "sensor_mass"):
+        if c.type in ("added_mass", "sensor_mass"):
             masses += [LumpedMass(nominal.point(p).node, 1.0, region=c.part, name=f"{c.part}:{p}") for p in c.points]
         elif c.type == "damper":
             a = nominal.point(c.points[0]).node
@@ -135,8 +138,6 @@ def _with_joint(model: Any, joint: str) -> Any:
 
 
 def _element_key(c: Candidate) -> tuple:
-    if c.type == "resonator":
-        return (c.type, c.target, str(c.attachment))
     return (c.type, c.target, c.points, c.directions) if c.type in ("added_mass", "sensor_mass", "damper") else ()
 
 
@@ -217,11 +218,11 @@ class Engine:
         self._cache = cache if cache is not None else {}
         # a resonator's unit mass sits at the FE node its test DOF maps to (this test's geometry)
         # (or, attached at a named point no test DOF measures, at that point's node)
-        nodes = {c.name: self._resonator_node(nominal, c) for c in self.candidates if c.type == "resonator"}
-        key = ("prepared", model_fingerprint(nominal), self.sensors, tuple(k for k in (_element_key(c) for c in self.candidates) if k),
-               tuple(sorted(nodes.items())))
+        # (a part of each variant named by the candidate and that node, :meth:`_unit`)
+        self._nodes = {c.name: self._resonator_node(nominal, c) for c in self.candidates if c.type == "resonator"}
+        key = ("prepared", model_fingerprint(nominal), self.sensors, tuple(k for k in (_element_key(c) for c in self.candidates) if k))
         if key not in self._cache:
-            self._cache[key] = {"model": _prepared(nominal, self.candidates, self.sensors, nodes), "variants": {}, "spaces": {}}
+            self._cache[key] = {"model": _prepared(nominal, self.candidates, self.sensors), "variants": {}, "spaces": {}}
         self._store = self._cache[key]
         self.prepared = self._store["model"]
         self._selections: dict[Any, Any] = {}
@@ -243,12 +244,24 @@ class Engine:
                              "can be attached where no test DOF measures", field="attachment")
         return int(nominal.point(c.points[0]).node)
 
+    def _unit(self, c: Candidate) -> str:
+        """The mass part of resonator ``c``'s unit mass: named by the candidate and its FE node
+        (a candidate's label may sit on another node in another test's geometry)."""
+        return f"{c.part}@{self._nodes[c.name]}"
+
+    def _with_units(self, variant: Variant) -> Variant:
+        """``variant`` holding this engine's resonators' unit masses (each added once)."""
+        for c in self.candidates:
+            if c.type == "resonator":
+                variant.add_unit_mass(self._unit(c), self._nodes[c.name])
+        return variant
+
     # ---------------------------------------------------------------- variants
     def variant(self, key: tuple = ()) -> Variant:
         key = tuple(sorted(key))
         hit = self._store["variants"].get((key, self.count))
         if hit is not None:
-            return hit
+            return self._with_units(hit)
         model = self.prepared
         defaults: dict[str, dict[str, float]] = {"K": {}}
         for item in key:
@@ -270,7 +283,7 @@ class Engine:
             extra.append(phi)
         self._store["variants"][key, self.count] = variant
         self._store.setdefault("extra", {})[key, self.count] = extra
-        return variant
+        return self._with_units(variant)
 
     def space(self, vkey: tuple, directions: Sequence[Direction]) -> Space:
         vkey = tuple(sorted(vkey))
@@ -281,6 +294,7 @@ class Engine:
         band = max(1.15 * self.band_hz[1], 1.0)
         hit = self._store["spaces"].get((dkey, self.count, band))
         if hit is not None:
+            self._with_units(hit.variant)
             return hit
         variant = self.variant(vkey)
         space = build_space(variant, directions, band_hz=band, extra=self._store.get("extra", {}).get((vkey, self.count), ()))
@@ -363,8 +377,10 @@ class Engine:
             return [Direction("K", tuple((l, 1.0) for l in self._member_leaves(candidate, v.K)))]
         if t == "mass":
             return [Direction("M", tuple((l, 1.0) for l in self._member_leaves(candidate, v.M)))]
-        if t in ("added_mass", "sensor_mass", "resonator"):
+        if t in ("added_mass", "sensor_mass"):
             return [Direction("M", ((candidate.part, 1.0),))]
+        if t == "resonator":
+            return [Direction("M", ((self._unit(candidate), 1.0),))]
         if t == "bands":
             return [Direction("K", tuple((m, 1.0) for m in candidate.members))]
         if t == "joint":
@@ -487,7 +503,7 @@ class Engine:
         there, ``VᵀM_nV = Σ_a t_aᵀt_a`` (any orthonormal axes make the same isotropic resonator)."""
         if len(c.directions) != 3:
             return [St[self.test_dofs.index(c.attachment)]]
-        w, U = np.linalg.eigh(space.part("M", c.part))
+        w, U = np.linalg.eigh(space.part("M", self._unit(c)))
         top = np.argsort(w)[-3:]
         return [math.sqrt(max(float(w[i]), 0.0)) * U[:, i] for i in top]
 

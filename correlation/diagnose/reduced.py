@@ -34,6 +34,7 @@ import scipy.linalg as la
 import scipy.sparse as sp
 
 from correlation.fe.damped import duncan_in_basis
+from correlation.fe.elements import lumped_mass_matrix
 from correlation.fe.eigen import eigenpairs, factor_shifted, lanczos_shift
 from ema.errors import InputError, NumericalError
 
@@ -116,6 +117,20 @@ class Variant:
 
     def parts(self, matrix: str) -> Mapping[str, sp.csr_matrix]:
         return {"K": self.K, "M": self.M, "C": self.C}[matrix]
+
+    def add_unit_mass(self, name: str, node: int) -> None:
+        """Give the variant a unit point mass at FE node ``node`` as the mass part ``name``, zero
+        at the defaults, unless it has that part: reduced as every part is (``TᵀM_nT``), a pure
+        function of the variant and the node (a resonator's, where a test locates it), so that
+        engines whose resonators sit elsewhere share the variant."""
+        if name in self.M:
+            return
+        N = int(self.transform.shape[0])
+        rows = 6 * self.model.structure.index[int(node)] + np.arange(6)
+        unit = sp.coo_matrix((lumped_mass_matrix(1.0).reshape(-1), (np.repeat(rows, 6), np.tile(rows, 6))), shape=(N, N)).tocsr()
+        unit.sum_duplicates()
+        self.M[name] = _reduce({name: unit}, self.transform)[name]  # type: ignore[index]
+        self.defaults["M"][name] = 0.0  # type: ignore[index]
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         """``(K₀ − σM₀)⁻¹ rhs``."""
