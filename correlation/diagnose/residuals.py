@@ -163,31 +163,11 @@ def span_fits(obs: Observations, pred: Prediction, clusters: Sequence[Sequence[i
         return SpanFits((), np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros((0, n)))
     members = np.array([j for c in clusters for j in c])
     block = np.repeat(np.arange(len(clusters)), [len(c) for c in clusters])
-    bases: list[tuple[np.ndarray, np.ndarray]] = [None] * len(clusters)  # type: ignore[list-item]
-    inside = np.empty((len(clusters), n))
-    # the clusters of one size in one stacked QR (the same LAPACK call per cluster)
-    for bs in _alike([len(c) for c in clusters]):
-        Q, T = np.linalg.qr(np.moveaxis(pred.shapes[:, [clusters[b] for b in bs]], 1, 0))
-        inside[bs] = np.sum(np.abs(_h(Q) @ obs.shapes) ** 2, axis=1)
-        for a, b in enumerate(bs):
-            bases[b] = (Q[a], T[a])
+    bases = tuple(tuple(np.linalg.qr(pred.shapes[:, list(c)])) for c in clusters)
     norms = np.sum(np.abs(obs.shapes) ** 2, axis=0)
+    inside = np.array([np.sum(np.abs(Q.conj().T @ obs.shapes) ** 2, axis=0) for Q, _ in bases])
     share = np.minimum(np.where(norms > 0, inside / np.where(norms > 0, norms, 1.0), 0.0), 1.0)
-    return SpanFits(clusters, members, block, share, tuple(bases))
-
-
-def _alike(keys: Sequence[object]) -> list[list[int]]:
-    """Positions of ``keys`` grouped by equal key (first appearance order): the clusters whose
-    arrays have one shape, stacked into one call."""
-    groups: dict[object, list[int]] = {}
-    for k, key in enumerate(keys):
-        groups.setdefault(key, []).append(k)
-    return list(groups.values())
-
-
-def _h(A: np.ndarray) -> np.ndarray:
-    """The conjugate transpose of each matrix of a stack."""
-    return np.swapaxes(A.conj(), -1, -2)
+    return SpanFits(clusters, members, block, share, bases)
 
 
 def _participation(obs: Observations, pred: Prediction, fits: SpanFits, b: int, tests: Sequence[int]) -> np.ndarray:
@@ -208,32 +188,15 @@ def _participation(obs: Observations, pred: Prediction, fits: SpanFits, b: int, 
     noise (singular values of ``Y``, its columns scaled to unit shapes, below the largest shape
     σ of ``tests`` before the continuation's widening) are not resolved by the test and left
     out (the least-norm split; the strongest is always kept)."""
-    return _participations(obs, pred, fits, {b: tests})[b]
-
-
-def _participations(obs: Observations, pred: Prediction, fits: SpanFits, tests: Mapping[int, Sequence[int]]) -> dict[int, np.ndarray]:
-    """:func:`_participation` of each cluster ``b`` of ``tests`` (cluster → its test modes), the
-    clusters of one shape (model modes, test modes) in one stacked call."""
-    blocks = list(tests)
-    out: dict[int, np.ndarray] = {}
-    for group in _alike([(len(fits.clusters[b]), len(tests[b])) for b in blocks]):
-        bs = [blocks[g] for g in group]
-        Q = np.stack([fits.bases[b][0] for b in bs])
-        T = np.stack([fits.bases[b][1] for b in bs])
-        idx = np.array([list(tests[b]) for b in bs], dtype=int)
-        R = np.moveaxis(obs.raw_shapes[:, idx], 1, 0)
-        norm = np.linalg.norm(R, axis=1)
-        U, s, Wh = np.linalg.svd((_h(Q) @ R) / norm[:, None, :], full_matrices=False)
-        keep = s > (np.max(obs.shape_sigma[idx], axis=1) / obs.scale)[:, None]
-        keep[:, 0] = True  # the test sees the cluster: its strongest direction at least
-        # Y⁺ = diag(1/‖r‖) (Y/‖r‖)⁺, truncated to the resolved directions (the others weigh 0)
-        W = np.divide(_h(Wh), s[:, None, :], out=np.zeros(_h(Wh).shape, dtype=complex), where=keep[:, None, :])
-        Y_pinv = W @ _h(U) / norm[:, :, None]
-        outputs = np.moveaxis(pred.outputs[:, [list(fits.clusters[b]) for b in bs]], 1, 0)
-        L = Y_pinv @ T @ np.swapaxes(outputs, -1, -2)
-        for a, b in enumerate(bs):
-            out[b] = L[a].T
-    return out
+    Q, T = fits.bases[b]
+    R = obs.raw_shapes[:, list(tests)]
+    norm = np.linalg.norm(R, axis=0)
+    U, s, Wh = np.linalg.svd((Q.conj().T @ R) / norm[None, :], full_matrices=False)
+    keep = s > float(np.max(obs.shape_sigma[list(tests)])) / obs.scale
+    keep[0] = True  # the test sees the cluster: its strongest direction at least
+    # Y⁺ = diag(1/‖r‖) (Y/‖r‖)⁺, truncated to the resolved directions
+    Y_pinv = (Wh[keep].conj().T / s[keep][None, :]) @ U[:, keep].conj().T / norm[:, None]
+    return (Y_pinv @ T @ pred.outputs[:, list(fits.clusters[b])].T).T
 
 
 def _clustered(fits: SpanFits, ti: np.ndarray, mj: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -344,10 +307,10 @@ def residuals(obs: Observations, pred: Prediction, *, modes: Sequence[int] | Non
             L = obs.participation[:, ti]
             L_hat = pred.outputs[:, mj] / c_raw[None, :]
             # the test modes paired into a cluster: its residue shared out among all of them
-            tests = {int(b): paired_into(pairs, fits.clusters[b]) for b in np.unique(blocks)}
-            for b, L_b in _participations(obs, pred, fits, tests).items():
+            for b in np.unique(blocks):
+                tests = paired_into(pairs, fits.clusters[b])
                 at = grouped[blocks == b]
-                L_hat[:, at] = L_b[:, [tests[b].index(int(i)) for i in ti[at]]]
+                L_hat[:, at] = _participation(obs, pred, fits, int(b), tests)[:, [tests.index(int(i)) for i in ti[at]]]
             err = np.linalg.norm(L - L_hat, axis=0) / np.linalg.norm(L, axis=0)
             r_l = err / obs.participation_sigma[ti]
             part[:, rows] = L_hat
