@@ -103,3 +103,32 @@ def test_a_diagnosis_is_the_same_alone_and_after_another(lab):
     assert [s["name"] for s in alone.to_dict()["effects"] if s["role"].startswith("selected")][:1] == ["stiffness:springs"]
     assert [s["name"] for s in first.to_dict()["effects"] if s["role"].startswith("selected")][:1] == ["stiffness:structure"]
     assert _same(alone.to_dict(), after.to_dict()) == []
+
+
+def test_a_resonator_shares_the_library_variants_and_predicts_as_alone(lab):
+    """A resonator's unit mass is a part each variant is given when an engine with it uses it
+    (named by the candidate and its FE node), not an element of the prepared model: an engine
+    whose library holds resonators (a diagnosis's lone modes make them) shares the library's
+    prepared model, variants and spaces — before, each such engine assembled and solved every
+    variant again (29 % of seed 21's cases 3, 6 and 14) — and predicts what an engine of its own
+    cache predicts, bit for bit (isotropic, at a point no test DOF is on, with a spires variant)."""
+    from correlation.diagnose.subsystem import resonator_candidate
+
+    eng0 = lab.engine
+    cache = eng0._cache
+    prepared = sum(1 for k in cache if k[0] == "prepared")
+    start = {"mass_kg": 0.2, "frequency_hz": 6.0, "damping_ratio": 0.01}
+    place = DOF(int(lab.nominal.points["wheel_out_left"].node), 1)
+    c = resonator_candidate(place, start, total_mass=lab.nominal.structure.total_mass(), band_hz=(0.8, 40.0), point="wheel_out_left", isotropic=True)
+    spires = next(x for x in lab.candidates if x.type == "spires")
+    tune, damp = c.companions
+    effects = [(spires, spires.grid[-1]), (tune, 9.0), (damp, 0.02), (c, 0.2)]
+    eng0.predict(effects[:1], 0.6, 8e-4)  # the library's spires variant, built without the resonator
+    shared = Engine(lab.nominal, tuple(lab.candidates) + (c,), sensors=lab.sensors, mapping=eng0.mapping_test, test_dofs=lab.test_dofs, cache=cache)
+    assert shared.prepared is eng0.prepared and sum(1 for k in cache if k[0] == "prepared") == prepared
+    assert shared.variant(Engine.variant_key([spires], [spires.grid[-1]])) is eng0.variant(Engine.variant_key([spires], [spires.grid[-1]]))
+    alone = Engine(lab.nominal, tuple(lab.candidates) + (c,), sensors=lab.sensors, mapping=eng0.mapping_test, test_dofs=lab.test_dofs, cache={})
+    a, b = shared.predict(effects, 0.6, 8e-4), alone.predict(effects, 0.6, 8e-4)
+    assert np.array_equal(a.poles, b.poles) and np.array_equal(a.shapes, b.shapes)
+    # the resonator is there: three more modes than the spires variant alone in the band
+    assert a.poles.size == eng0.predict(effects[:1], 0.6, 8e-4).poles.size + 3
