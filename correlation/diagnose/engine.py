@@ -220,6 +220,7 @@ class Engine:
         # (or, attached at a named point no test DOF measures, at that point's node)
         # (a part of each variant named by the candidate and that node, :meth:`_unit`)
         self._nodes = {c.name: self._resonator_node(nominal, c) for c in self.candidates if c.type == "resonator"}
+        self._units = {self._unit(c): self._nodes[c.name] for c in self.candidates if c.type == "resonator"}
         key = ("prepared", model_fingerprint(nominal), self.sensors, tuple(k for k in (_element_key(c) for c in self.candidates) if k))
         if key not in self._cache:
             self._cache[key] = {"model": _prepared(nominal, self.candidates, self.sensors), "variants": {}, "spaces": {}}
@@ -251,9 +252,8 @@ class Engine:
 
     def _with_units(self, variant: Variant) -> Variant:
         """``variant`` holding this engine's resonators' unit masses (each added once)."""
-        for c in self.candidates:
-            if c.type == "resonator":
-                variant.add_unit_mass(self._unit(c), self._nodes[c.name])
+        for name, node in self._units.items():
+            variant.add_unit_mass(name, node)
         return variant
 
     # ---------------------------------------------------------------- variants
