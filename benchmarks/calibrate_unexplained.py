@@ -12,7 +12,10 @@ model is then called unexplained in none of them.
     python benchmarks/calibrate_unexplained.py [--n 32] [--seed 9001] [--campaign FILE]
 
 Prints one line per case and, as its last line, one JSON object (``misfit_per_mode``,
-``per_kind``, ``gain_abs_log``: each ``{"max", "q90", "median", "threshold"}``, ``n_cases``).
+``per_kind``, ``gain_abs_log``: each ``{"max", "q90", "median", "threshold"}``, ``n_cases``;
+``few_modes_flagged``: the true models the few-mode test calls a gap as the diagnosis applies it,
+``few_modes_flagged_all_modes``: on every paired mode — the level of ``stepwise.frequency_tail``
+on true models; ``--n 48 --seed 21`` is calibration seed 21's 48 in-library cases).
 """
 
 from __future__ import annotations
@@ -83,6 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     from correlation.diagnose.blind import generator, simulate_case
     from correlation.diagnose.localize import channel_gains
+    from correlation.diagnose.stepwise import SelectionSettings, frequency_tail, goodness_of_fit
     from ema.threads import serial_blas
 
     warnings.simplefilter("ignore")
@@ -105,12 +109,16 @@ def main(argv: list[str] | None = None) -> int:
             # pseudo-residuals of the paired modes (an unpaired one is charged a constant)
             paired = ~np.isnan(fit.residuals.raw).any(axis=1)
             top = np.sort(vec[paired, 0] ** 2)[::-1][:TOP]
-            row = {"case": case.name, "kind": case.kind, "misfit_per_mode": float(np.sum(vec**2) / n),
+            # the few-mode test as the diagnosis applies it, and on every paired mode
+            tail = goodness_of_fit(obs, fit, SelectionSettings())["frequency_tail"]["p"]
+            tail_all = frequency_tail(fit.residuals, obs.noise.nu)["p"]
+            row = {"case": case.name, "kind": case.kind, "misfit_per_mode": float(np.sum(vec**2) / n), "tail_p": tail, "tail_p_all": tail_all,
                    "per_kind": [float(np.sum(vec[:, j] ** 2) / n) for j in range(4)], "gain_abs_log": max(gains) if gains else 0.0,
                    "frequency_top": float(np.sum(top)), "worst_mode": float(np.max(np.sum(vec**2, axis=1)))}
             rows.append(row)
             print(f"{case.name} {case.kind:<11} misfit/mode {row['misfit_per_mode']:6.2f}  per kind " + " ".join(f"{x:5.2f}" for x in row["per_kind"])
-                  + f"  |log gain| max {row['gain_abs_log']:.3f}  frequency top {TOP} {row['frequency_top']:6.2f}  worst mode {row['worst_mode']:6.2f}", flush=True)
+                  + f"  |log gain| max {row['gain_abs_log']:.3f}  frequency top {TOP} {row['frequency_top']:6.2f}  worst mode {row['worst_mode']:6.2f}"
+                  + f"  few-mode P {tail:.2g} (all modes {tail_all:.2g})", flush=True)
 
     def stats(x):
         x = np.asarray(x, dtype=float)
@@ -119,7 +127,9 @@ def main(argv: list[str] | None = None) -> int:
     out = {"misfit_per_mode": stats([r["misfit_per_mode"] for r in rows]),
            "per_kind": {k: stats([r["per_kind"][j] for r in rows]) for j, k in enumerate(KINDS)},
            "gain_abs_log": stats([r["gain_abs_log"] for r in rows]), "frequency_top": stats([r["frequency_top"] for r in rows]),
-           "worst_mode": stats([r["worst_mode"] for r in rows]), "n_cases": len(rows), "seed": args.seed, "total_s": time.perf_counter() - t0}
+           "worst_mode": stats([r["worst_mode"] for r in rows]), "n_cases": len(rows),
+           "few_modes_flagged": sum(r["tail_p"] < SelectionSettings().few_modes_alpha for r in rows),
+           "few_modes_flagged_all_modes": sum(r["tail_p_all"] < SelectionSettings().few_modes_alpha for r in rows), "seed": args.seed, "total_s": time.perf_counter() - t0}
     print(json.dumps(out))
     return 0
 

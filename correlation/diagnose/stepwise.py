@@ -119,20 +119,24 @@ class SelectionSettings:
         calibration campaigns of the widened generator, seed 9001 (``benchmarks/calibrate_unexplained.py``:
         24.7; 5.07, 6.48, 5.71, 7.65); the gain's 0.05 is kept from issue 7's calibration, above the
         0.017 these cases leave (1.2 × would be 0.020).
-    few_modes_alpha, few_modes_k
-        The few-mode test (:func:`frequency_tail`): where nothing was selected, the nominal
-        leaves a gap unexplained when the frequency residuals of its ``k`` (2 …
-        ``few_modes_k``) worst paired modes are together less probable than
-        ``few_modes_alpha`` under the noise model's own Student-t (ν), the multiplicity of the
-        modes and of the ``k`` tried taken into account: a gap carried by a few modes, which the
-        means above average away (an extra body whose own modes are unseen). Calibrated on the
-        noise model, whose floors are calibrated on null campaigns: on the 24 null campaigns of
-        calibration seeds 11, 13 and 21 it adds no false alarm. Not applied to a model with
-        selected effects (its tail is reported in ``fit_check``): there the noise model does
-        not hold — on calibration seed 21, two correct final models (case 9, the truth's
-        spires exactly; case 6, both truths within 1.3 %) leave 6.1, 3.5, 3.2, 2.8, 2.7 σ and
-        16.3, 9.4, 9.0 σ (P 0.0059 and 1.5e-6): effects that move modes move them into the
-        identification's biases (new close pairs), which null campaigns do not sample.
+    few_modes_alpha, few_modes_k, few_modes_overlap
+        The few-mode test (:func:`frequency_tail`): the final model leaves a gap unexplained
+        when the frequency residuals of its ``k`` (2 … ``few_modes_k``) worst paired modes are
+        together less probable than ``few_modes_alpha`` under the noise model's own Student-t
+        (ν), the multiplicity of the modes and of the ``k`` tried taken into account: a gap
+        carried by a few modes, which the means above average away (an extra body whose own
+        modes are unseen; half of a part changed, read as the whole part). A model with
+        selected effects is tested on its resolved modes only, those of modal overlap M (the
+        observations' ``overlap``) below ``few_modes_overlap``: on the true models of the 144
+        in-library cases of calibration seeds 11, 13 and 21 (``benchmarks/calibrate_unexplained.py
+        --n 48``), the frequency residuals of a fitted model's modes of M < 2.5 follow the
+        Student-t in the tail (1.5 % beyond 4 σ, t₄ 1.6 %; 0.7 % beyond 6 σ, t₄ 0.4 %) and those
+        of M ≥ 2.5 do not (6.3 % and 2.6 %: the dense, heavily damped band, whose close poles
+        the identification mixes once effects rearrange it — the nulls' M ≥ 2.5 modes stay
+        within the Student-t, none of 87 beyond 4 σ). On every mode the test called 7 of the
+        117 fitted true models a gap (6.0 %; calibration seed 21's cases 6, 9 and 59 among
+        them), on the resolved ones 1 (0.9 %, seed 13's case 56, P 0.0055); the nominal is
+        tested on every mode (0 of the 27 nulls called a gap).
     margin
         Log-evidence margin within which an alternative may be indistinguishable.
     distinct
@@ -164,6 +168,7 @@ class SelectionSettings:
     unexplained_gain: float = 0.05
     few_modes_alpha: float = 0.01
     few_modes_k: int = 5
+    few_modes_overlap: float = 2.5
     margin: float = 6.0
     distinct: float = 1.0
     grid_points: int = 9
@@ -729,17 +734,19 @@ def goodness_of_fit(obs: Observations, fit: Fit, settings: SelectionSettings) ->
     for g in gains:
         if g["log_gain"] is not None and abs(g["log_gain"]) > settings.unexplained_gain:
             failed.append(f"sensor {g['sensor']} sees the modes scaled by {g['gain']:.3f} (|log| > {settings.unexplained_gain:g}): a calibration error?")
-    tail = frequency_tail(fit.residuals, obs.noise.nu, k_max=settings.few_modes_k)
-    # the nominal only: a fitted model's frequency residuals are not the noise model's (below)
-    if not fit.effects and tail["p"] < settings.few_modes_alpha:
-        failed.append(f"the frequencies of {tail['k']} of the {tail['n']} paired modes are off by " + ", ".join(f"{z:.1f}" for z in tail["z"])
+    # a fitted model: its resolved modes only (their frequency residuals are the noise model's; below)
+    keep = None if not fit.effects else np.asarray(obs.overlap)[list(fit.residuals.modes)] < settings.few_modes_overlap
+    tail = frequency_tail(fit.residuals, obs.noise.nu, k_max=settings.few_modes_k, keep=keep)
+    if tail["p"] < settings.few_modes_alpha:
+        which = "paired modes" if keep is None else f"paired modes of modal overlap below {settings.few_modes_overlap:g}"
+        failed.append(f"the frequencies of {tail['k']} of the {tail['n']} {which} are off by " + ", ".join(f"{z:.1f}" for z in tail["z"])
                       + f" standard deviations: together less probable than {settings.few_modes_alpha:g} under the noise model (P = {tail['p']:.2g}), "
                       "a gap carried by a few modes")
     return {"misfit_per_mode": total, "misfit_per_kind": dict(zip(("frequency", "damping", "shape", "participation"), per_kind)), "sensors": gains,
             "frequency_tail": tail, "failed": failed}
 
 
-def frequency_tail(res: Residuals, nu: float, *, k_min: int = 2, k_max: int = 5) -> dict[str, Any]:
+def frequency_tail(res: Residuals, nu: float, *, k_min: int = 2, k_max: int = 5, keep: np.ndarray | None = None) -> dict[str, Any]:
     """The few-mode gap test: how probable, under the noise model, the frequency residuals of
     the worst paired modes are together (the modes' multiplicity taken into account).
 
@@ -760,11 +767,16 @@ def frequency_tail(res: Residuals, nu: float, *, k_min: int = 2, k_max: int = 5)
     change moves first; damping, shape and participation residuals carry the identification's
     biases near the band's edges and in clusters.
 
+    ``keep`` (a mask over the rows of ``res.raw``) restricts the test to those modes (a fitted
+    model's resolved ones, :func:`goodness_of_fit`).
+
     Returns ``{"p", "k", "n", "z"}`` (``z`` the k largest ``|z|``; P 1 and k 0 with fewer than
     ``k_min`` paired modes)."""
     from scipy import stats
 
     z = np.abs(np.asarray(res.raw, dtype=float)[:, 0])
+    if keep is not None:
+        z = z[np.asarray(keep, dtype=bool)]
     z = np.sort(z[np.isfinite(z)])[::-1]
     n = int(z.size)
     if n < k_min:

@@ -117,12 +117,15 @@ def test_lab_campaign_reports_the_shrinkage(lab_diagnosis):
     assert gap["held_out"]["after"]["mean_abs_df_pct"] < gap["held_out"]["before"]["mean_abs_df_pct"]
     # measured: |Δf| 8.24 % → 0.14 % (98 %), 1 − MACX 0.211 → 0.006, |Δζ| 24 % → 1.2 %
     assert gap["shrinkage"]["mean_abs_df_pct"] > 0.9 and gap["shrinkage"]["mean_abs_dzeta_pct"] > 0.8
-    # one verdict, measured: "unexplained" by the frequencies only (the left upper module's
-    # 0.55 % the six effects leave); the remaining misfit is reported, not hidden. The few-mode
-    # test's tail is reported beside it (10.6, 7.5, 5.9, 5.2 and 4.3 σ on 5 of the 14 paired
-    # modes, P 2.8e-6) but is no reason of a model with selected effects (stepwise.SelectionSettings)
+    # one verdict, measured: "unexplained" by the frequencies (the left upper module's 0.55 % the
+    # six effects leave); the remaining misfit is reported, not hidden — by the mean and by the
+    # few-mode test on the final model's resolved modes (overlap M < 2.5, 12 of the 14 paired):
+    # 10.6, 7.5, 5.9, 5.2 and 4.3 σ, P 1.2e-6 (on all 14, P 2.8e-6; from a8a519d to 2026-12-22f
+    # the test was the nominal's only and this no reason)
     assert lab_diagnosis["verdict"] == "unexplained"
-    assert [w.split(" misfit")[0] for w in lab_diagnosis["unexplained"]["why"]] == ["frequency"]
+    why = lab_diagnosis["unexplained"]["why"]
+    assert len(why) == 2 and why[0].split(" misfit")[0] == "frequency", why
+    assert why[1].startswith("the frequencies of 5 of the 12 paired modes of modal overlap below 2.5 are off by 10.6, 7.5, 5.9, 5.2, 4.3 standard deviations") and "P = 1.2e-06" in why[1], why
     tail = lab_diagnosis["evidence"]["fit_check"]["frequency_tail"]
-    assert tail["k"] == 5 and tail["n"] == 14 and [round(z, 1) for z in tail["z"]] == [10.6, 7.5, 5.9, 5.2, 4.3], tail
-    assert tail["p"] == pytest.approx(2.8e-6, rel=0.05), tail
+    assert tail["k"] == 5 and tail["n"] == 12 and [round(z, 1) for z in tail["z"]] == [10.6, 7.5, 5.9, 5.2, 4.3], tail
+    assert tail["p"] == pytest.approx(1.2e-6, rel=0.05), tail
