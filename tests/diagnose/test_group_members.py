@@ -25,19 +25,25 @@ def _diagnose(lab, names, effects, **kw):
     return diagnose(synthetic_test(lab, effects), lab.nominal, sensors=lab.sensors, candidates=cands, cache=lab.engine._cache, held_out=False, **kw)
 
 
+def _screen_last(monkeypatch, name):
+    """A first-step screen that ranks candidate ``name`` last, and settings that fit all but the
+    last two of :data:`JOINTS` at the first step."""
+    real = stepwise._screened
+
+    def screened(engine, obs, current, pool, modes):
+        order = real(engine, obs, current, pool, modes)
+        return [n for n in order if n != name] + [n for n in order if n == name]
+
+    monkeypatch.setattr(stepwise, "_screened", screened)
+    return SelectionSettings(first_screen=len(JOINTS) - 2, per_level=0)
+
+
 @pytest.fixture
 def screen_without_the_group(monkeypatch):
     """A first-step screen that ranks the group ``joint:ankles`` last (as a coarse grid can, when
     its points rotate a close pair of modes off their pairing), so that the forward steps take
     the two ankles one after the other and the group, sharing their joints, cannot enter."""
-    real = stepwise._screened
-
-    def screened(engine, obs, current, pool, modes):
-        order = real(engine, obs, current, pool, modes)
-        return [n for n in order if n != "joint:ankles"] + [n for n in order if n == "joint:ankles"]
-
-    monkeypatch.setattr(stepwise, "_screened", screened)
-    return SelectionSettings(first_screen=len(JOINTS) - 2, per_level=0)
+    return _screen_last(monkeypatch, "joint:ankles")
 
 
 def test_members_that_do_not_differ_are_reported_as_their_group(lab, screen_without_the_group):
@@ -135,3 +141,30 @@ def test_a_group_in_one_members_place_lists_the_member_as_its_look_alike_when_th
     assert alt["name"] == "stiffness:springs" and alt["distance_sigma"] == pytest.approx(0.281 ** 0.5, abs=0.005)
     # a distance above distinct lists nothing
     assert _member_alternatives(sel, type(m)(**{**m.__dict__, "distance": 1.5})) == []
+
+
+@pytest.fixture
+def screen_without_the_member(monkeypatch):
+    """A first-step screen that ranks the right ankle's joint last (as the screen can rank a
+    point's candidate below the first 24 and its level's best 3), so that the group of both
+    ankles enters first and the member, sharing its joint, cannot enter beside it."""
+    return _screen_last(monkeypatch, "joint:ankle_right")
+
+
+def test_a_group_that_entered_first_is_split_into_the_member_that_differs(lab, screen_without_the_member):
+    # the right ankle's joint at 646 N·m/rad, the left rigid (seed 81's miss, constructed): both
+    # ankles' joint enters first, at about twice the stiffness; splitting it into the right ankle
+    # alone is what the data say
+    d = _diagnose(lab, JOINTS, [("joint:ankle_right", 646.0)], settings=screen_without_the_member)
+    steps = [st.chosen.names[-1] for st in d.selection.steps if st.accepted]
+    assert steps[0] == "joint:ankles", steps
+    assert d.verdict == "explained", (d.verdict, d.unexplained)
+    (c, v), = d.selected
+    assert c.name == "joint:ankle_right" and c.level == "point" and abs(v - 646.0) < 1e-3 * 646.0, (c.name, v)
+    (x,) = d.selection.split
+    assert x.group == "joint:ankles" and x.gain > x.needed, x
+    out = d.to_dict()
+    (row,) = [e for e in out["effects"] if e["selected"]]
+    assert row["name"] == "joint:ankle_right" and row["split_from"] == "joint:ankles"
+    assert [e["role"] for e in out["effects"] if e["name"] == "joint:ankles"][0].startswith("split into joint:ankle_right")
+    assert out["evidence"]["split"][0]["group"] == "joint:ankles"
