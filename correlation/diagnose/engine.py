@@ -232,6 +232,7 @@ class Engine:
         self._extra: dict[Any, list] = {}
         self._directions: dict[int, tuple[Candidate, list[Direction]]] = {}
         self._predictions: OrderedDict[tuple, tuple[Prediction, tuple]] = OrderedDict()
+        self._exact: OrderedDict[tuple, tuple[np.ndarray, np.ndarray]] = OrderedDict()
         self.n_evaluations = 0
 
     def _resonator_node(self, nominal: Any, c: Candidate) -> int:
@@ -311,7 +312,7 @@ class Engine:
             return err
         space = self.state_space(effects)
         mult, _ = self.multipliers(space, effects)
-        _, phi = exact_modes(space.variant, mult, count=self.count)
+        _, phi = self._exact_modes(space.variant, mult)
         dirs = self._directions_of([c for c, _ in effects])
         dkey = (space.variant.key, tuple(sorted((d.matrix, d.parts) for d in dirs)))
         base = list(self._store.get("extra", {}).get((space.variant.key, self.count), ()))
@@ -621,6 +622,19 @@ class Engine:
         s = decay + 1j * _TWO_PI * np.asarray(frequency, dtype=float)
         return synthesize_inertance(und, D, So, St, s, keep)
 
+    def _exact_modes(self, variant: Variant, mult: Mapping[str, Mapping[str, float]]) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`.reduced.exact_modes` of ``variant`` at ``mult``, the last few remembered — keyed
+        by the variant itself (held) and the multipliers in their order (the order of a sparse
+        sum): :meth:`enrich` solves again what :meth:`exact_check` solved just before."""
+        key = (variant, tuple(mult.get("K", {}).items()), tuple(mult.get("M", {}).items()))
+        hit = self._exact.get(key)
+        if hit is None:
+            hit = exact_modes(variant, mult, count=self.count)
+            self._exact[key] = hit
+            if len(self._exact) > 8:
+                self._exact.popitem(last=False)
+        return hit
+
     def exact_check(self, effects: Sequence[tuple[Candidate, float]]) -> float:
         """Largest relative difference of the band's undamped frequencies between the Ritz model
         and the sparse eigen-solution at the same parameters (a resonator, not in the sparse model,
@@ -628,7 +642,7 @@ class Engine:
         structural = [(c, v) for c, v in effects if not c.changes_outputs_only and c.type not in RESONATOR_TYPES]
         space, und, _, _ = self.solve(structural, 0.0, 0.0)
         mult, _ = self.multipliers(space, structural)
-        w2, _ = exact_modes(space.variant, mult, count=self.count)
+        w2, _ = self._exact_modes(space.variant, mult)
         fe = np.sqrt(w2) / _TWO_PI
         fr = und.frequency[: fe.size]
         sel = (fe > 0.02) & (fe <= 1.3 * self.band_hz[1])
