@@ -110,8 +110,9 @@ def test_a_resonator_shares_the_library_variants_and_predicts_as_alone(lab):
     (named by the candidate and its FE node), not an element of the prepared model: an engine
     whose library holds resonators (a diagnosis's lone modes make them) shares the library's
     prepared model, variants and spaces — before, each such engine assembled and solved every
-    variant again (29 % of seed 21's cases 3, 6 and 14) — and predicts what an engine of its own
-    cache predicts, bit for bit (isotropic, at a point no test DOF is on, with a spires variant)."""
+    variant again (seed 21's case 17 after case 3, one process: 49 -> 3 variants built, 183 -> 99
+    spaces) — and predicts what an engine of its own cache predicts, bit for bit (isotropic, at a
+    point no test DOF is on, with a spires variant)."""
     from correlation.diagnose.subsystem import resonator_candidate
 
     eng0 = lab.engine
