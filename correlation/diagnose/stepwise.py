@@ -77,21 +77,22 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Collection, Mapping, Sequence
 
 import numpy as np
+from scipy import stats
 
 from correlation.distributed import map_tasks
 from ema.threads import serial_blas
 
 from .engine import RITZ_TOLERANCE, Engine
 from .fit import SCALE_TYPES as _SCALES
-from .fit import SCHEDULE, Fit, fit_effects, profile_gain, profiled
+from .fit import SCHEDULE, Fit, fit_effects, profile_base, profile_gain, profiled
 from .library import LEVELS, MERGEABLE_TYPES, Candidate, acts_on
 from .localize import channel_gains
 from .observations import Observations
-from .residuals import Residuals, pair_prediction, residuals, span_fits
+from .residuals import Residuals, pair_prediction, residuals
 
 __all__ = ["SelectionSettings", "Step", "Selection", "select_effects", "prediction_distance", "score_test", "profile_gain", "goodness_of_fit",
            "sensitivity_vectors", "sensitivity_aliases", "prior_log_odds", "backward_check", "Merge", "merge_members", "Split", "split_groups",
-           "screened_pool", "pairing_only", "NUMERICAL_FAILURES", "frequency_tail"]
+           "screened_pool", "pairing_only", "clustering_gain", "NUMERICAL_FAILURES", "frequency_tail"]
 
 #: The failures of a candidate's fit that leave the candidate out (said in the notes): numerical
 #: trouble only — anything else is a bug and surfaces.
@@ -123,20 +124,24 @@ class SelectionSettings:
         calibration campaigns of the widened generator, seed 9001 (``benchmarks/calibrate_unexplained.py``:
         24.7; 5.07, 6.48, 5.71, 7.65); the gain's 0.05 is kept from issue 7's calibration, above the
         0.017 these cases leave (1.2 × would be 0.020).
-    few_modes_alpha, few_modes_k
-        The few-mode test (:func:`frequency_tail`): where nothing was selected, the nominal
-        leaves a gap unexplained when the frequency residuals of its ``k`` (2 …
-        ``few_modes_k``) worst paired modes are together less probable than
-        ``few_modes_alpha`` under the noise model's own Student-t (ν), the multiplicity of the
-        modes and of the ``k`` tried taken into account: a gap carried by a few modes, which the
-        means above average away (an extra body whose own modes are unseen). Calibrated on the
-        noise model, whose floors are calibrated on null campaigns: on the 24 null campaigns of
-        calibration seeds 11, 13 and 21 it adds no false alarm. Not applied to a model with
-        selected effects (its tail is reported in ``fit_check``): there the noise model does
-        not hold — on calibration seed 21, two correct final models (case 9, the truth's
-        spires exactly; case 6, both truths within 1.3 %) leave 6.1, 3.5, 3.2, 2.8, 2.7 σ and
-        16.3, 9.4, 9.0 σ (P 0.0059 and 1.5e-6): effects that move modes move them into the
-        identification's biases (new close pairs), which null campaigns do not sample.
+    few_modes_alpha, few_modes_k, few_modes_overlap
+        The few-mode test (:func:`frequency_tail`): the final model leaves a gap unexplained
+        when the frequency residuals of its ``k`` (2 … ``few_modes_k``) worst paired modes are
+        together less probable than ``few_modes_alpha`` under the noise model's own Student-t
+        (ν), the multiplicity of the modes and of the ``k`` tried taken into account: a gap
+        carried by a few modes, which the means above average away (an extra body whose own
+        modes are unseen; half of a part changed, read as the whole part). A model with
+        selected effects is tested on its resolved modes only, those of modal overlap M (the
+        observations' ``overlap``) below ``few_modes_overlap``: on the true models of the 144
+        in-library cases of calibration seeds 11, 13 and 21 (``benchmarks/calibrate_unexplained.py
+        --n 48``), the frequency residuals of a fitted model's modes of M < 2.5 follow the
+        Student-t in the tail (1.5 % beyond 4 σ, t₄ 1.6 %; 0.7 % beyond 6 σ, t₄ 0.4 %) and those
+        of M ≥ 2.5 do not (6.3 % and 2.6 %: the dense, heavily damped band, whose close poles
+        the identification mixes once effects rearrange it — the nulls' M ≥ 2.5 modes stay
+        within the Student-t, none of 87 beyond 4 σ). On every mode the test called 7 of the
+        117 fitted true models a gap (6.0 %; calibration seed 21's cases 6, 9 and 59 among
+        them), on the resolved ones 1 (0.9 %, seed 13's case 56, P 0.0055); the nominal is
+        tested on every mode (0 of the 27 nulls called a gap).
     margin
         Log-evidence margin within which an alternative may be indistinguishable.
     distinct
@@ -169,6 +174,7 @@ class SelectionSettings:
     unexplained_gain: float = 0.05
     few_modes_alpha: float = 0.01
     few_modes_k: int = 5
+    few_modes_overlap: float = 2.5
     margin: float = 6.0
     distinct: float = 1.0
     grid_points: int = 9
@@ -335,16 +341,24 @@ def _small_steps(cand: Candidate) -> list[float]:
     return [cand.lower]
 
 
-def score_test(engine: Engine, obs: Observations, current: Fit, cand: Candidate, *, modes: Sequence[int] | None = None) -> float:
+def score_base(obs: Observations, current: Fit) -> Residuals:
+    """``current``'s residuals as :func:`score_test` measures every candidate's step from (the
+    standard deviations widened, its pairing held): the same for every candidate of a screen."""
+    return residuals(obs.with_scale(SCHEDULE[0]), current.prediction, modes=current.residuals.modes, pairs=current.residuals.pairs)
+
+
+def score_test(engine: Engine, obs: Observations, current: Fit, cand: Candidate, *, modes: Sequence[int] | None = None,
+               base: Residuals | None = None) -> float:
     """Rao's score statistic of adding ``cand`` to ``current``: ``(gᵀr)²/(gᵀg)`` with ``g`` the
     change of the residuals for a small step of the candidate from its null value (one-sided for
     effects that cannot be negative: a mass, a damper, a lossy region, a joint's compliance),
     with the standard deviations widened as at the start of a fit's continuation (×25; the
     robust likelihood is in its tails at a gap of several standard deviations, where first-order
     sensitivities say nothing: the statistic is right for small changes only). A sign or an
-    axis is a jump, not a step: its statistic is the misfit reduction itself."""
+    axis is a jump, not a step: its statistic is the misfit reduction itself. ``base``:
+    :func:`score_base` of ``current``, when already made."""
     wide = obs.with_scale(SCHEDULE[0])
-    r0 = residuals(wide, current.prediction, modes=current.residuals.modes, pairs=current.residuals.pairs)
+    r0 = score_base(obs, current) if base is None else base
     best = 0.0
     for value in _small_steps(cand):
         pred = engine.predict(list(current.effects) + [(cand, value)], current.alpha, current.beta)
@@ -467,31 +481,76 @@ def pairing_only(current: Fit, trial: Fit) -> bool:
 
 def backward_check(engine: Engine, obs: Observations, fit: Fit, needed: Mapping[str, float], *, modes: Sequence[int] | None = None,
                    progress: Callable[[str], None] | None = None) -> tuple[Fit, tuple[tuple[str, float, float], ...]]:
-    """Take each effect of ``fit`` out in turn and re-fit the rest: the effect whose removal
-    costs the least evidence below what it needed to enter (``needed``: name → log-evidence
-    gain) is dropped, and the check repeats. Returns the final fit and the effects removed,
-    ``(name, evidence its removal cost, needed)``."""
+    """Take each effect of ``fit`` out in turn and re-fit the rest — a lone effect too: the
+    effect whose 90 % interval holds its null (:meth:`.Fit.holds_null`), else the one whose
+    removal costs the least evidence below what it needed to enter (``needed``: name →
+    log-evidence gain; the cost without what only the close-mode clusters changing buys,
+    :func:`clustering_gain`), is dropped, and the check repeats. Returns the final fit and the
+    effects removed, ``(name, evidence its removal cost, needed)``."""
     say = progress or (lambda msg: None)
     removed: list[tuple[str, float, float]] = []
-    while len([c for c, _ in fit.effects if c.name in needed]) >= 2:
+    while any(c.name in needed for c, _ in fit.effects):
         losses = []
         for k, (c, _) in enumerate(fit.effects):
             if c.name not in needed:  # a companion leaves with its candidate
                 continue
             rest = _without(engine, obs, fit, k, modes)
             if rest is not None:
-                losses.append((fit.log_evidence - rest.log_evidence - needed[c.name], k, rest))
+                cost = fit.log_evidence - rest.log_evidence - clustering_gain(obs, rest, fit)
+                losses.append((not fit.holds_null(k), cost - needed[c.name], k, rest))
         if not losses:
             break
-        margin, k, rest = min(losses, key=lambda t: t[0])
-        if margin >= 0:
+        off_null, margin, k, rest = min(losses, key=lambda t: t[:2])
+        if off_null and margin >= 0:
             break
         name = fit.effects[k][0].name
         removed.append((name, float(margin + needed[name]), float(needed[name])))
-        say(f"backward check: {name} taken out (its removal cost {margin + needed[name]:.1f}, it needed {needed[name]:.1f})")
+        why = "its 90 % interval holds its null" if not off_null else f"it needed {needed[name]:.1f}"
+        say(f"backward check: {name} taken out (its removal cost {margin + needed[name]:.1f}; {why})")
         fit = rest
     return fit, tuple(removed)
 
+
+def _joined(a: Sequence[Sequence[int]], b: Sequence[Sequence[int]]) -> tuple[tuple[int, ...], ...]:
+    """Two sets of close-mode clusters (model mode indices) joined: clusters that share a mode
+    become one."""
+    out: list[set[int]] = []
+    for c in list(a) + list(b):
+        g = {int(j) for j in c}
+        for h in [h for h in out if h & g]:
+            g |= h
+            out.remove(h)
+        out.append(g)
+    return tuple(sorted(tuple(sorted(g)) for g in out))
+
+
+def clustering_gain(obs: Observations, base: Fit, trial: Fit) -> float:
+    """The part of ``trial``'s log-likelihood gain over ``base`` that is only the close-mode
+    clusters changing (≥ 0): what comparing each model with the test under the clusters of
+    both joined buys the base, less what it buys the trial.
+
+    A cluster (:func:`.residuals.mode_clusters`) is a statement about the test — two model modes
+    closer than it separates are compared as one subspace — decided by a threshold on the
+    model's split: a pair just beyond it is charged each identified mixture's shape and
+    participation in full, and any change that moves the split under it (a leg's mass
+    × 0.9998, 1e-4 of a frequency) buys that charge back, a jump of the likelihood that no
+    parameter's curvature sees (the 90 % interval then holds the null). Built on seed 21's
+    null case 0 with noise seed 101: the model's modes 16/17 are clustered by every one of the
+    first step's four best trials (χ² 98.8 → 73–75), the best an added mass at a foot at
+    0.035 kg (gain 11.2 for 7.3 needed), two of the others with their 90 % interval at their
+    null. An effect that adds a mode of its own (a resonator: the mode indices shift) is not
+    judged so."""
+    ca, cb = base.residuals.clusters, trial.residuals.clusters
+    if set(ca) == set(cb) or base.prediction.frequency.size != trial.prediction.frequency.size:
+        return 0.0
+    if trial.effects and (trial.effects[-1][0].companions or trial.effects[-1][0].type == "resonator"):
+        return 0.0
+    joined = _joined(ca, cb)
+
+    def bought(f: Fit) -> float:
+        return max(0.0, f.chi2 - residuals(obs, f.prediction, modes=f.modes, clusters=joined).chi2)
+
+    return max(0.0, (bought(base) - bought(trial)) / 2.0)
 
 
 def _merge_options(model: Any, fit: Fit, candidates: Sequence[Candidate]) -> list[tuple[Candidate, list[int]]]:
@@ -678,7 +737,10 @@ def screened_pool(order: Sequence[str], pool: Sequence[Candidate], n: int, per_l
 def _screened(engine: Any, obs: Any, current: Any, pool: Sequence[Candidate], modes: Any) -> list[str]:
     """The pool's names, best first by the larger of a coarse profile's gain (large changes) and
     the score test (small ones) at the current model: the screen before full fits."""
-    scores = {c.name: max(profile_gain(engine, obs, current, c, modes=modes), score_test(engine, obs, current, c, modes=modes)) for c in pool}
+    # current's own residuals, the same for every candidate: made once
+    profile0, score0 = profile_base(engine, obs, current, modes=modes), score_base(obs, current)
+    scores = {c.name: max(profile_gain(engine, obs, current, c, modes=modes, base=profile0), score_test(engine, obs, current, c, modes=modes, base=score0))
+              for c in pool}
     return sorted(scores, key=lambda n: -scores[n])
 
 def select_effects(
@@ -747,6 +809,9 @@ def select_effects(
                 trials[k] = fit_effects(engine, obs, list(f.candidates), start=[v for _, v in f.effects], alpha=f.alpha, beta=f.beta, modes=modes,
                                         schedule=(4.0, 1.0))
             gains[k] = trials[k].log_evidence - current.log_evidence
+        # what only the close-mode clusters changing buys is no evidence of an effect (below)
+        clustered = np.array([clustering_gain(obs, current, f) for f in trials])
+        gains -= clustered
         odds = gains - np.array([needed[f.names[-1]] for f in trials])
         if step == 0:
             first_rank = [trials[k].names[-1] for k in np.argsort(-odds)]
@@ -765,7 +830,7 @@ def select_effects(
                 break
             if pairing_only(current, trials[k]):
                 artifacts.append(trials[k].names[-1])
-            elif _at_null(engine, obs, trials[k], len(trials[k].effects) - 1, settings, modes):
+            elif trials[k].holds_null(len(trials[k].effects) - 1) or _at_null(engine, obs, trials[k], len(trials[k].effects) - 1, settings, modes):
                 nulls.append(trials[k].names[-1])
             else:
                 best = k
@@ -774,7 +839,9 @@ def select_effects(
             best = order[-1]
         need = needed[trials[best].names[-1]]
         accepted = bool(odds[best] >= 0) and trials[best].names[-1] not in nulls + artifacts
-        reason = (f"log-evidence gain {gains[best]:.1f} {'≥' if odds[best] >= 0 else '<'} {need:.1f} needed" + (f" (at their null: {', '.join(nulls)})" if nulls else "")
+        reason = (f"log-evidence gain {gains[best]:.1f} {'≥' if odds[best] >= 0 else '<'} {need:.1f} needed"
+                  + (f" (besides {clustered[best]:.1f} from close modes newly compared as one, not counted)" if clustered[best] > 0 else "")
+                  + (f" (at their null: {', '.join(nulls)})" if nulls else "")
                   + (f" (gain only from a test mode newly paired, the others fitting no better: {', '.join(artifacts)})" if artifacts else ""))
         twins = []
         for k in order:
@@ -833,17 +900,19 @@ def goodness_of_fit(obs: Observations, fit: Fit, settings: SelectionSettings) ->
     for g in gains:
         if g["log_gain"] is not None and abs(g["log_gain"]) > settings.unexplained_gain:
             failed.append(f"sensor {g['sensor']} sees the modes scaled by {g['gain']:.3f} (|log| > {settings.unexplained_gain:g}): a calibration error?")
-    tail = frequency_tail(fit.residuals, obs.noise.nu, k_max=settings.few_modes_k)
-    # the nominal only: a fitted model's frequency residuals are not the noise model's (below)
-    if not fit.effects and tail["p"] < settings.few_modes_alpha:
-        failed.append(f"the frequencies of {tail['k']} of the {tail['n']} paired modes are off by " + ", ".join(f"{z:.1f}" for z in tail["z"])
+    # a fitted model: its resolved modes only (their frequency residuals are the noise model's; below)
+    keep = None if not fit.effects else np.asarray(obs.overlap)[list(fit.residuals.modes)] < settings.few_modes_overlap
+    tail = frequency_tail(fit.residuals, obs.noise.nu, k_max=settings.few_modes_k, keep=keep)
+    if tail["p"] < settings.few_modes_alpha:
+        which = "paired modes" if keep is None else f"paired modes of modal overlap below {settings.few_modes_overlap:g}"
+        failed.append(f"the frequencies of {tail['k']} of the {tail['n']} {which} are off by " + ", ".join(f"{z:.1f}" for z in tail["z"])
                       + f" standard deviations: together less probable than {settings.few_modes_alpha:g} under the noise model (P = {tail['p']:.2g}), "
                       "a gap carried by a few modes")
     return {"misfit_per_mode": total, "misfit_per_kind": dict(zip(("frequency", "damping", "shape", "participation"), per_kind)), "sensors": gains,
             "frequency_tail": tail, "failed": failed}
 
 
-def frequency_tail(res: Residuals, nu: float, *, k_min: int = 2, k_max: int = 5) -> dict[str, Any]:
+def frequency_tail(res: Residuals, nu: float, *, k_min: int = 2, k_max: int = 5, keep: np.ndarray | None = None) -> dict[str, Any]:
     """The few-mode gap test: how probable, under the noise model, the frequency residuals of
     the worst paired modes are together (the modes' multiplicity taken into account).
 
@@ -864,11 +933,14 @@ def frequency_tail(res: Residuals, nu: float, *, k_min: int = 2, k_max: int = 5)
     change moves first; damping, shape and participation residuals carry the identification's
     biases near the band's edges and in clusters.
 
+    ``keep`` (a mask over the rows of ``res.raw``) restricts the test to those modes (a fitted
+    model's resolved ones, :func:`goodness_of_fit`).
+
     Returns ``{"p", "k", "n", "z"}`` (``z`` the k largest ``|z|``; P 1 and k 0 with fewer than
     ``k_min`` paired modes)."""
-    from scipy import stats
-
     z = np.abs(np.asarray(res.raw, dtype=float)[:, 0])
+    if keep is not None:
+        z = z[np.asarray(keep, dtype=bool)]
     z = np.sort(z[np.isfinite(z)])[::-1]
     n = int(z.size)
     if n < k_min:
@@ -911,8 +983,8 @@ def sensitivity_vectors(engine: Engine, obs: Observations, current: Fit, candida
     paired_obs = obs.select(ti)
     V0 = pred0.shapes[:, mj]
     V0 = V0 / np.linalg.norm(V0, axis=0)
-    # each clustered mode's span: the orthonormal basis residuals.span_fits makes of its cluster
-    fits = span_fits(obs, pred0, current.residuals.clusters)
+    # each clustered mode's span: the orthonormal basis residuals.span_fits made of its cluster
+    fits = current.residuals.fits
     spans = {a: fits.bases[b][0] for a, b in enumerate(fits.of(int(j)) for j in mj) if b >= 0}
     out: dict[str, np.ndarray] = {}
     for c in candidates:
