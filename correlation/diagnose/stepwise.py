@@ -415,6 +415,9 @@ def _fit_trial(c: Candidate, *, engine: Engine, obs: Observations, chosen: Seque
     # them) — but a companion with no start of its own (a resonator's tuning where no test
     # mode gives it) is searched on a grid COMPANION_GRID times as fine, the others held
     search = [len(chosen) + j for j, x in enumerate(c.companions) if x.initial is None] if c.companions else [len(chosen)]
+    # a discrete parameter already chosen (spires) is searched on its grid again beside the new
+    # effect: held, the value it took alone (absorbing what the new effect explains) stays
+    search += [j for j, x in enumerate(chosen) if x.scale == "grid"]
     points = grid_points * COMPANION_GRID if c.companions and search else grid_points
     try:
         with serial_blas():  # one BLAS thread, here and on a worker: the same arithmetic
