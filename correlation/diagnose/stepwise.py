@@ -458,6 +458,12 @@ def _common_chi2(fit: Fit, modes: set[int]) -> float:
     return float(np.sum(fit.residuals.vector.reshape(-1, 4)[rows] ** 2))
 
 
+def _adds_a_mode(trial: Fit) -> bool:
+    """Whether ``trial``'s last effect adds a mode of its own (a resonator, or a candidate with
+    companions): its evidence is a test mode newly paired, and its modes' indices shift."""
+    return bool(trial.effects) and bool(trial.effects[-1][0].companions or trial.effects[-1][0].type == "resonator")
+
+
 def pairing_only(current: Fit, trial: Fit) -> bool:
     """Whether a trial's whole gain is a test mode it newly pairs, with the modes both models
     pair fitting no better: a pairing artifact, not evidence of an effect. A test mode in a close
@@ -467,7 +473,7 @@ def pairing_only(current: Fit, trial: Fit) -> bool:
     one) rotates the pair's shapes past the threshold and buys the unpaired charge back while
     the other modes fit worse. An effect that adds a mode of its own (a resonator, whose
     evidence is exactly a lone mode paired) is not judged so."""
-    if trial.effects and (trial.effects[-1][0].companions or trial.effects[-1][0].type == "resonator"):
+    if _adds_a_mode(trial):
         return False
     before, after = set(current.residuals.pairs), set(trial.residuals.pairs)
     fitted = set(trial.residuals.modes)
@@ -546,7 +552,7 @@ def clustering_gain(obs: Observations, base: Fit, trial: Fit) -> float:
     ca, cb = base.residuals.clusters, trial.residuals.clusters
     if set(ca) == set(cb) or base.prediction.frequency.size != trial.prediction.frequency.size:
         return 0.0
-    if trial.effects and (trial.effects[-1][0].companions or trial.effects[-1][0].type == "resonator"):
+    if _adds_a_mode(trial):
         return 0.0
     joined = _joined(ca, cb)
 
